@@ -14,6 +14,7 @@
   <exec_depend>mr_controllers</exec_depend>
   <exec_depend>mr_analysis</exec_depend>
   <exec_depend>landing_impact</exec_depend>
+  <exec_depend>hils_bridge</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -15,6 +15,7 @@ import sys
 import time
 
 import numpy as np
+import yaml
 
 from mr_bringup import demo as demo_mod
 from mr_bringup.scenario import ScenarioError, find_scenario_dir, load_scenario, scenario_names
@@ -147,7 +148,7 @@ def cmd_drop(args) -> dict:
 
 
 STUDIES = {"sdof": "mr_bringup.studies.sdof", "quarter-car": "mr_bringup.studies.quarter_car",
-           "landing": "mr_bringup.studies.landing"}
+           "landing": "mr_bringup.studies.landing", "hils-sdof": "mr_bringup.studies.hils_sdof"}
 
 
 def cmd_study(args) -> dict:
@@ -156,6 +157,22 @@ def cmd_study(args) -> dict:
     module = importlib.import_module(STUDIES[args.name])
     out = pathlib.Path(args.out or f"runs/study-{args.name}")
     return module.run(out, duration=args.duration)
+
+
+def cmd_identify_actuator(args) -> dict:
+    from hils_bridge.identify_tool import identify
+
+    params = {}
+    for item in args.set or []:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"--set {item!r}: expected NAME=VALUE, e.g. rig.transport_delay_s=0.002")
+        params[key] = yaml.safe_load(value)
+    result = identify(args.backend, duration=args.duration, h=args.h, rms=args.rms_mm * 1e-3, params=params,
+                      band_hz=(args.band[0], args.band[1]), target=args.target, plot=args.plot)
+    if not args.json:
+        result = {k: v for k, v in result.items() if k != "points"}
+    return result
 
 
 def cmd_tune_fl(args) -> dict:
@@ -221,7 +238,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = verb("study", cmd_study, "a thesis study end to end on the offline engine (vectorised sweeps), "
               "with JSON, PNG figures and report.md")
-    sp.add_argument("name", choices=tuple(STUDIES), help="sdof (Sec. 5.5), quarter-car (5.6), landing (3.6)")
+    sp.add_argument("name", choices=tuple(STUDIES),
+                    help="sdof (Sec. 5.5), quarter-car (5.6), landing (3.6), hils-sdof (6.3)")
     sp.add_argument("--out", help="output directory (default runs/study-NAME)")
     sp.add_argument("--duration", type=float, help="override every run's duration [s] (default: scenarios')")
 
@@ -246,6 +264,20 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--cd", type=float, help="passive orifice discharge coefficient (default 0.52 for the I-23)")
     sp.add_argument("--bulk-gpa", type=float, help="fluid bulk modulus [GPa] (default 1.7)")
     sp.add_argument("--plot", help="write force/time and force/displacement (Figs. 3-10, 3-12) to this PNG")
+
+    sp = verb("identify-actuator", cmd_identify_actuator, "frequency response of the HILS rig's actuator from a "
+              "broadband demand (Sec. 6.3.1, Fig. 6-5): H1, delay from the phase and bandwidth")
+    sp.add_argument("--backend", choices=("sim", "udp"), default="sim",
+                    help="sim: the simulated rig in-process; udp: through the UDP protocol (default sim)")
+    sp.add_argument("--target", help="udp: a real-time target host:port (default: start udp_rig_sim on loopback)")
+    sp.add_argument("--duration", type=float, default=60.0, help="excitation length [s] (default 60)")
+    sp.add_argument("--h", type=float, default=1e-3, help="exchange step [s] (default 1e-3)")
+    sp.add_argument("--rms-mm", type=float, default=0.5, help="RMS displacement demand [mm] (default 0.5)")
+    sp.add_argument("--band", type=float, nargs=2, default=(2.0, 40.0), metavar=("LO", "HI"),
+                    help="band of the delay estimate [Hz] (default 2 40)")
+    sp.add_argument("--set", action="append", metavar="NAME=VALUE",
+                    help="a bridge/rig parameter, e.g. rig.transport_delay_s=0.002 (repeatable)")
+    sp.add_argument("--plot", help="write Fig. 6-5 (magnitude and phase) to this PNG")
 
     verb("list", cmd_list, "list the shipped scenarios")
     return p

@@ -22,6 +22,9 @@ def nodes_for(scenario_name: str, bag: str, mode: str | None = None, duration: f
     actions = [Node(package="mr_bringup", executable="bag_recorder", name="recorder", output="screen",
                     parameters=[{"bag": bag, "topics": [topics.absolute(t) for t in scenario.topics()],
                                  "mode": scenario.mode, "h": scenario.h, "steps": scenario.steps}])]
+    for node, (package, exe) in scenario.companions.items():  # read their node's parameters, as in mrs run
+        actions.append(Node(package=package, executable=exe, name=f"{node}_{exe}", output="screen",
+                            parameters=[node_parameters(scenario.nodes[node], scenario, peers)]))
     for name, spec in scenario.nodes.items():
         actions.append(Node(package=spec.package, executable=spec.executable, name=name, output="screen",
                             parameters=[node_parameters(spec, scenario, peers)]))

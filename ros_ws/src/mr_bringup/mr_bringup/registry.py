@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from hils_bridge.models import MODELS as BRIDGE_MODELS
+from hils_bridge.models import NODE_PARAMS as BRIDGE_NODE_PARAMS
 from landing_impact.models import MODELS as DROP_MODELS
 from mr_controllers.models import MODELS as CONTROLLER_MODELS
 from mr_controllers.models import YIELD_MODELS
@@ -22,6 +24,7 @@ class NodeKind:
     role: str  # "source" (fires on /clock), "pacer" (publishes /clock), "element"
     models: dict[str, type[Block]]
     node_params: tuple[ParamSpec, ...] = ()
+    lifecycle: bool = False  # a managed node: the runner starts it with autostart
 
 
 #: Scenario section name -> node kind.  The section name is also the ROS node name.
@@ -33,4 +36,12 @@ NODE_KINDS = {
     "drop_test": NodeKind("landing_impact", "drop_test_node", "pacer", DROP_MODELS),
     "strut": NodeKind("mr_damper_model", "strut_node", "element", STRUT_MODELS),
     "strut_controller": NodeKind("mr_controllers", "yield_controller_node", "element", YIELD_MODELS),
+}
+
+#: Drop-in replacements: (section, "package/executable") -> the node kind that executable is.
+#: The HILS bridge has the damper node's topics and parameters (DESIGN 3), so a scenario swaps
+#: the simulated damper for the rig with one line, ``graph.nodes.damper``.
+ALTERNATIVES = {
+    ("damper", "hils_bridge/hils_bridge_node"): NodeKind("hils_bridge", "hils_bridge_node", "element", BRIDGE_MODELS,
+                                                          BRIDGE_NODE_PARAMS, lifecycle=True),
 }

@@ -106,6 +106,8 @@ def node_parameters(spec: NodeSpec, scenario: Scenario, peers: dict[str, int]) -
     }
     if spec.role == "pacer":
         params["steps"] = scenario.steps
+    if spec.kind.lifecycle:
+        params["autostart"] = True  # the runner is the lifecycle manager (as nav2's autostart)
     return params
 
 
@@ -139,12 +141,14 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
         commands = {"recorder": (executable("mr_bringup", "bag_recorder"), rec_params)}
         for name, spec in scenario.nodes.items():
             commands[name] = (executable(spec.package, spec.executable), node_parameters(spec, scenario, peers))
-        for name, (exe, params) in commands.items():
-            pfile = write_params(logs / f"{name}.params.yaml", name, params)
-            out = open(logs / f"{name}.log", "w")
-            procs[name] = subprocess.Popen(
-                [str(exe), "--ros-args", "-r", f"__node:={name}", "--params-file", str(pfile)],
-                stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+        pfiles = {name: write_params(logs / f"{name}.params.yaml", name, params)
+                  for name, (_, params) in commands.items()}
+        for node, (package, exe) in scenario.companions.items():  # e.g. the bridge's UDP rig target
+            procs[f"{node}.{exe}"] = _spawn(executable(package, exe), ["--params-file", str(pfiles[node])],
+                                            logs / f"{node}.{exe}.log", env)
+        for name, (exe, _) in commands.items():
+            procs[name] = _spawn(exe, ["--ros-args", "-r", f"__node:={name}", "--params-file", str(pfiles[name])],
+                                 logs / f"{name}.log", env)
         log(f"graph '{scenario.name}' started: {len(procs)} processes, ROS_DOMAIN_ID={domain}, logs in {logs}")
         _wait(procs, scenario, logs)
     except BaseException:
@@ -158,6 +162,11 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
         if lock is not None:
             lock.close()
     return GraphRun(bag=bag, logs=logs, domain_id=domain, wall_s=time.monotonic() - t0)
+
+
+def _spawn(exe: pathlib.Path, args: list[str], log: pathlib.Path, env: dict) -> subprocess.Popen:
+    return subprocess.Popen([str(exe), *args], stdout=open(log, "w"), stderr=subprocess.STDOUT, env=env,
+                            start_new_session=True)
 
 
 def _wait(procs: dict[str, subprocess.Popen], scenario: Scenario, logs: pathlib.Path) -> None:
@@ -206,14 +215,17 @@ def _failure(name: str, code: int, logs: pathlib.Path) -> str:
 
 
 def _stop(procs: dict[str, subprocess.Popen]) -> None:
-    for p in procs.values():
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    end = time.monotonic() + GRACE_S
-    for name, p in procs.items():
-        try:
-            p.wait(timeout=max(0.1, end - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            print(f"warning: node '{name}' ignored SIGINT; killing it", file=sys.stderr)
-            p.kill()
-            p.wait()
+    """SIGINT every node, then the companions (a bridge commands its rig's safe state on the way out)."""
+    companions = [n for n in procs if "." in n]
+    for group in ([n for n in procs if n not in companions], companions):
+        for name in group:
+            if procs[name].poll() is None:
+                procs[name].send_signal(signal.SIGINT)
+        end = time.monotonic() + GRACE_S
+        for name in group:
+            try:
+                procs[name].wait(timeout=max(0.1, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                print(f"warning: node '{name}' ignored SIGINT; killing it", file=sys.stderr)
+                procs[name].kill()
+                procs[name].wait()

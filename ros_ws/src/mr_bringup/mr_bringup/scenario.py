@@ -7,8 +7,10 @@ graph:
   h: 0.001                  # exchange step, s
   duration: 30.0            # s
   seed: 1                   # optional: given to every block with a `seed` parameter
-  nodes:                    # optional: section -> package/executable (defaults below)
-    damper: mr_damper_model/mr_damper_node
+  nodes:                    # optional: section -> package/executable (defaults below); a drop-in
+    damper: mr_damper_model/mr_damper_node   # replacement, e.g. hils_bridge/hils_bridge_node, swaps the node
+  companions:               # optional: section -> package/executable started beside that node with
+    damper: hils_bridge/udp_rig_sim          # its params file (e.g. the UDP rig target of the bridge)
   analysis: {skip_s: 2.0}   # metrics ignore the start-up transient
 road:
   ros__parameters: {model: psd, profile: motorway}
@@ -30,11 +32,11 @@ from dataclasses import dataclass, field, replace
 
 import yaml
 
-from mr_bringup.registry import NODE_KINDS, NodeKind
+from mr_bringup.registry import ALTERNATIVES, NODE_KINDS, NodeKind
 from mr_core.block import Block, ParameterError, resolve_params
 
 SCENARIO_DIR = pathlib.Path(__file__).resolve().parent.parent / "config" / "scenarios"
-GRAPH_KEYS = {"description", "mode", "h", "duration", "seed", "nodes", "analysis"}
+GRAPH_KEYS = {"description", "mode", "h", "duration", "seed", "nodes", "companions", "analysis"}
 MODES = ("lockstep", "realtime")
 
 
@@ -72,6 +74,7 @@ class Scenario:
     nodes: dict[str, NodeSpec]
     description: str = ""
     analysis: dict = field(default_factory=dict)
+    companions: dict[str, tuple[str, str]] = field(default_factory=dict)  # section -> (package, executable)
 
     @property
     def steps(self) -> int:
@@ -172,8 +175,13 @@ def parse_scenario(doc: dict, path: pathlib.Path, mode=None, duration=None) -> S
         raise ScenarioError(f"{path}: unknown node section(s) {', '.join(unknown)}; known: {', '.join(NODE_KINDS)}")
     nodes = {name: _node_spec(name, doc[name], executables.get(name), graph, h, path) for name in sections}
     _check_topology(nodes, path)
+    companions = graph.get("companions") or {}
+    if not isinstance(companions, dict) or set(companions) - set(nodes):
+        raise ScenarioError(f"{where}.companions: a mapping from node sections ({', '.join(nodes)}) to "
+                            "'package/executable'")
     return Scenario(name=path.stem, path=path, mode=mode, h=h, duration=duration, nodes=nodes,
-                    description=str(graph.get("description", "")), analysis=analysis)
+                    description=str(graph.get("description", "")), analysis=analysis,
+                    companions={n: _executable(e, f"{where}.companions.{n}") for n, e in companions.items()})
 
 
 def _check_topology(nodes: dict[str, NodeSpec], path) -> None:
@@ -191,8 +199,16 @@ def _check_topology(nodes: dict[str, NodeSpec], path) -> None:
                                 "of the graph publishes; add the node section that provides it")
 
 
+def _executable(text, where) -> tuple[str, str]:
+    package, _, exe = str(text).partition("/")
+    if not package or not exe:
+        raise ScenarioError(f"{where} = {text!r}; expected 'package/executable'")
+    return package, exe
+
+
 def _node_spec(name, section, executable, graph, h, path) -> NodeSpec:
-    kind = NODE_KINDS[name]
+    package, exe = _executable(executable, f"{path}: graph.nodes.{name}") if executable else (None, None)
+    kind = ALTERNATIVES.get((name, f"{package}/{exe}"), NODE_KINDS[name])
     where = f"{path}: {name}"
     if not isinstance(section, dict) or set(section) != {"ros__parameters"}:
         raise ScenarioError(f"{where}: must be a mapping with one key 'ros__parameters'")
@@ -215,12 +231,8 @@ def _node_spec(name, section, executable, graph, h, path) -> NodeSpec:
         extra = {k: node_specs[k].check(v, where) for k, v in extra.items()}
     except ParameterError as exc:
         raise ScenarioError(str(exc)) from None
-    package, exe = kind.package, kind.executable
-    if executable:
-        package, _, exe = str(executable).partition("/")
-        if not exe:
-            raise ScenarioError(f"{path}: graph.nodes.{name} = {executable!r}; expected 'package/executable'")
-    return NodeSpec(name=name, kind=kind, package=package, executable=exe, model=model,
+    return NodeSpec(name=name, kind=kind, package=package or kind.package, executable=exe or kind.executable,
+                    model=model,
                     params={**{k: v for k, v in resolved.items() if k in params}, **extra})
 
 

@@ -11,6 +11,11 @@
 | fully_active_skyhook / _modified_skyhook | F = D v_c / D s (Eqs. 5-5, 5-11) | ideal actuator |
 | ideal_semiactive_skyhook / _modified_skyhook | F = D s if dissipative (Eqs. 5-6/7, 5-12/13) | ideal actuator |
 
+Virtual sensors (Sec. 6.3.2, Fig. 6-6): ``sensor_delay_s`` delays the kinematic inputs (body,
+wheel and damper velocities; the measured force is not delayed, it comes from the rig) and
+``command_delay_s`` the outputs, by whole exchange steps (:mod:`mr_controllers.delay_line`).
+Both are 0 outside HILS.
+
 ``damper/force_demand`` carries F_d (force-generator laws) or the ideal actuator's force
 (benchmarks); it is 0 for passive, open-loop and on/off control.  The plain ``*_skyhook``
 strategies use alpha = 0 whatever ``alpha`` is set to; ``onoff_skyhook`` honours ``alpha``
@@ -22,11 +27,13 @@ from __future__ import annotations
 import numpy as np
 
 from mr_controllers import laws
+from mr_controllers.delay_line import DelayLine, delay_samples
 from mr_core.block import Block, ParamSpec, column
 
 FORCE_GENERATOR = ("linearised", "linearised_skyhook", "linearised_modified_skyhook")
 FULLY_ACTIVE = ("fully_active_skyhook", "fully_active_modified_skyhook")
 IDEAL_SEMIACTIVE = ("ideal_semiactive_skyhook", "ideal_semiactive_modified_skyhook")
+SENSED = ("plant/body_velocity", "plant/wheel_velocity", "damper/velocity")  # delayed by sensor_delay_s
 STRATEGIES = ("passive", "open_loop", "onoff_skyhook", *FORCE_GENERATOR, *FULLY_ACTIVE, *IDEAL_SEMIACTIVE)
 
 
@@ -53,18 +60,35 @@ class Controller(Block):
                   unit="A/N", lo=0.0, hi=1.0, runtime=True),
         ParamSpec("B", 0.6, "force generator feedback gain (Sec. 5.3; thesis value for its damper)",
                   lo=0.0, hi=100.0, runtime=True),
+        ParamSpec("sensor_delay_s", 0.0, "virtual-sensor delay of the velocity inputs (HILS, Sec. 6.3.2)",
+                  unit="s", lo=0.0, hi=0.1, batchable=False),
+        ParamSpec("command_delay_s", 0.0, "delay of the current and force demands (HILS on/off, Sec. 6.3.2)",
+                  unit="s", lo=0.0, hi=0.1, batchable=False),
     )
 
     def _reset(self, params, n):
         self._apply_runtime(params)
         zero = np.zeros(n)
         current = column(params["I_ol"], n) if params["strategy"] == "open_loop" else zero
-        return {"damper/current_cmd": current, "damper/force_demand": zero.copy()}
+        self._delays = None
+        self._t0 = {"damper/current_cmd": current, "damper/force_demand": zero.copy()}
+        return dict(self._t0)
 
     def _apply_runtime(self, params):
         self._strategy = params["strategy"]
 
     def step(self, inputs, h):
+        if self._delays is None:  # the exchange step is known from the first step on
+            p = self.params
+            n = max([self.n] + [np.size(v) for v in inputs.values()])
+            ds, dc = (delay_samples(p[k], h, k) for k in ("sensor_delay_s", "command_delay_s"))
+            self._delays = ({t: DelayLine(ds, np.broadcast_to(inputs[t], (n,))) for t in SENSED} if ds else {},
+                            {t: DelayLine(dc, np.broadcast_to(v, (n,))) for t, v in self._t0.items()} if dc else {})
+        sensed, commanded = self._delays
+        out = self._law({**inputs, **{t: line(inputs[t]) for t, line in sensed.items()}})
+        return {**out, **{t: line(out[t]) for t, line in commanded.items()}}
+
+    def _law(self, inputs):
         p = self.params
         strategy = self._strategy
         v_c = inputs["plant/body_velocity"]

@@ -58,8 +58,8 @@ NODE_PARAMS = (
 )
 
 
-class StepTimeout(RuntimeError):
-    """A lockstep step could not complete in time."""
+class SetupError(RuntimeError):
+    """A node that cannot start (e.g. its hardware I/O cannot be opened); the message says why."""
 
 
 class BlockNode(Node):
@@ -87,17 +87,19 @@ class BlockNode(Node):
             ros_io.ParameterDescriptor(description="expected subscribers per output, 'topic=count'",
                                        read_only=True)).value
         self.peers = dict(_parse_peer(p) for p in peers if p)
-        self.block: Block = self.MODELS[node_values["model"]]()
-        self.block.reset(self._declare(self.block.PARAMS))
+        self.block_cls: type[Block] = self.MODELS[node_values["model"]]
+        self.block_params = self._declare(self.block_cls.PARAMS)
         self.extra = self._declare(self.EXTRA_PARAMS)
+        self.block: Block | None = self.make_block()
+        self.enabled = True  # a lifecycle subclass gates running on its active state
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         q = ros_io.qos(self.mode)
-        self.pubs = {t: self.create_publisher(ros_io.msg_class(t), t, q) for t in self.block.OUTPUTS}
-        self.last = {t: 0.0 for t in self.block.INPUTS}
-        self.arrival = {t: None for t in self.block.INPUTS}
-        self.queues = {t: collections.deque() for t in self.block.INPUTS}
-        for t in self.block.INPUTS:
+        self.pubs = {t: self.create_publisher(ros_io.msg_class(t), t, q) for t in self.block_cls.OUTPUTS}
+        self.last = {t: 0.0 for t in self.block_cls.INPUTS}
+        self.arrival = {t: None for t in self.block_cls.INPUTS}
+        self.queues = {t: collections.deque() for t in self.block_cls.INPUTS}
+        for t in self.block_cls.INPUTS:
             self.create_subscription(ros_io.msg_class(t), t, lambda m, t=t: self._on_input(t, m), q)
         lockstep_pacer = self.ROLE == "pacer" and self.mode == "lockstep"
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK_TOPIC, q) if lockstep_pacer else None
@@ -117,8 +119,14 @@ class BlockNode(Node):
         self.create_timer(0.01, self._supervise, clock=wall)
         self.create_timer(1.0, self._publish_diagnostics, clock=wall)
         self.get_logger().info(
-            f"{self.block.NAME} block, {self.mode} mode, h = {self.h} s"
+            f"{self.block_cls.NAME} block, {self.mode} mode, h = {self.h} s"
             + (f", {self.steps} steps" if self.steps else ""))
+
+    def make_block(self) -> Block | None:
+        """The block, reset with the declared parameters (a lifecycle node defers this to configure)."""
+        block = self.block_cls()
+        block.reset(self.block_params)
+        return block
 
     # ----------------------------------------------------------------- parameters
     def _declare(self, specs) -> dict:
@@ -134,10 +142,12 @@ class BlockNode(Node):
         return values
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        changes = {p.name: p.value for p in params if p.name in {s.name for s in self.block.PARAMS}}
+        changes = {p.name: p.value for p in params if p.name in {s.name for s in self.block_cls.PARAMS}}
         others = [p.name for p in params if p.name not in changes and p.name != "use_sim_time"]
         if others:
             return SetParametersResult(successful=False, reason=f"read-only while running: {', '.join(others)}")
+        if changes and self.block is None:
+            return SetParametersResult(successful=False, reason="not configured: set parameters before configure")
         try:
             self.block.set_runtime_params(changes)
         except ParameterError as exc:
@@ -161,7 +171,7 @@ class BlockNode(Node):
         if self.mode == "lockstep":
             self.queues[topic].append(value)
             self._fire_ready()
-        elif self.started and self.ROLE == "element" and topic == self.block.INPUTS[0]:
+        elif self.started and self.ROLE == "element" and topic == self.block_cls.INPUTS[0]:
             self._step(self.last)
 
     def _on_clock(self, _msg) -> None:
@@ -171,7 +181,7 @@ class BlockNode(Node):
     def _fire_ready(self) -> None:
         if not self.started or self.finished:
             return
-        while self.block.INPUTS and all(self.queues.values()):
+        while self.block_cls.INPUTS and all(self.queues.values()):
             self._step({t: q.popleft() for t, q in self.queues.items()})
             if self.finished:
                 return
@@ -218,13 +228,13 @@ class BlockNode(Node):
             if self.clock_pub.get_subscription_count() < want:
                 missing.append(f"{topics.CLOCK_TOPIC} (subscribers {self.clock_pub.get_subscription_count()}/{want})")
         clocked = self.ROLE == "source" and self.mode == "lockstep"
-        for topic in self.block.INPUTS + ((topics.CLOCK_TOPIC,) if clocked else ()):
+        for topic in self.block_cls.INPUTS + ((topics.CLOCK_TOPIC,) if clocked else ()):
             if self.count_publishers(topic) < 1:
                 missing.append(f"{topic} (no publisher)")
         return missing
 
     def _supervise(self) -> None:
-        if self.finished or self._error:
+        if self.finished or self._error or not self.enabled:
             return
         now = time.monotonic()
         if not self.started:
@@ -281,11 +291,20 @@ class BlockNode(Node):
                 "deadline_misses": str(self.deadline_misses), "step_latency_p50_ms": f"{np.median(lat):.4f}",
                 "step_latency_max_ms": f"{lat.max():.4f}", **ages}
 
+    def on_exit(self) -> None:
+        """Called once before the node is destroyed (interrupt, finish or failure)."""
+
+    def health(self) -> tuple[int, str]:
+        """Diagnostic level and message; subclasses may report their own faults."""
+        if self._error:
+            return DiagnosticStatus.ERROR, self._error
+        level = DiagnosticStatus.WARN if self.rejected or self.deadline_misses else DiagnosticStatus.OK
+        return level, "running" if self.started else "waiting for peers"
+
     def _publish_diagnostics(self) -> None:
-        level = DiagnosticStatus.ERROR if self._error else (
-            DiagnosticStatus.WARN if self.rejected or self.deadline_misses else DiagnosticStatus.OK)
-        status = DiagnosticStatus(level=level, name=self.get_fully_qualified_name(), hardware_id=self.block.NAME,
-                                  message=self._error or ("running" if self.started else "waiting for peers"),
+        level, message = self.health()
+        status = DiagnosticStatus(level=level, name=self.get_fully_qualified_name(), hardware_id=self.block_cls.NAME,
+                                  message=message,
                                   values=[KeyValue(key=k, value=v) for k, v in self.diagnostic_values().items()])
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()
@@ -324,13 +343,14 @@ def run(node_cls: type[BlockNode], name: str, args=None) -> int:
         node = node_cls(name)
         spin(node, node.done)
         code = node.done.result() if node.done.done() else 0
-    except ParameterError as exc:
+    except (ParameterError, SetupError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         if node is not None:
+            node.on_exit()
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

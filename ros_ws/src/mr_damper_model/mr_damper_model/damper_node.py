@@ -8,6 +8,7 @@ commands arrive again.
 import time
 
 from mr_core.node_runtime import BlockNode, run
+from mr_core.watchdog import CommandWatchdog
 from mr_damper_model.models import MODELS, NODE_PARAMS
 
 CURRENT = "damper/current_cmd"
@@ -19,32 +20,17 @@ class DamperNode(BlockNode):
 
     def __init__(self, name, **kwargs):
         super().__init__(name, **kwargs)
-        self.watchdog_period = self.extra["watchdog.period_s"]
-        self.failsafe_current = self.extra["failsafe_current"]
-        self.stale = False
-        self.stale_events = 0
+        self.watchdog = CommandWatchdog(CURRENT, self.extra["watchdog.period_s"], self.extra["failsafe_current"])
 
     def filter_inputs(self, values):
         if self.mode != "realtime" or CURRENT not in values:
             return values
-        arrived = self.arrival[CURRENT]
-        age = time.monotonic() - (arrived if arrived is not None else self._t_start)
-        if age > self.watchdog_period:
-            if not self.stale:
-                self.stale = True
-                self.stale_events += 1
-                self.get_logger().error(
-                    f"'{CURRENT}' stale for {age * 1e3:.1f} ms (> {self.watchdog_period * 1e3:.1f} ms): "
-                    f"applying fail-safe current {self.failsafe_current} A")
-            values[CURRENT] = self.failsafe_current
-        elif self.stale:
-            self.stale = False
-            self.get_logger().warning(f"'{CURRENT}' fresh again: commanded current restored")
+        if self.watchdog.check(self.arrival[CURRENT], self._t_start, time.monotonic(), self.get_logger()):
+            values[CURRENT] = self.watchdog.failsafe
         return values
 
     def diagnostic_values(self):
-        return {**super().diagnostic_values(), "failsafe_active": str(self.stale),
-                "failsafe_events": str(self.stale_events)}
+        return {**super().diagnostic_values(), **self.watchdog.diagnostics()}
 
 
 def main(args=None):

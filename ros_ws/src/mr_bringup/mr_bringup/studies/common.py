@@ -25,9 +25,13 @@ class Sweep:
     scale: float = 1.0  # display scale of the gain (e.g. 1e-3 for kNs/m)
 
 
-def run_sweep(sweep: Sweep, duration: float | None, overrides: dict, progress: Progress | None) -> dict:
-    """Metrics arrays over the sweep's values; ``overrides`` = {node: {param: value}}."""
-    scenario = load_scenario(sweep.scenario, duration=duration)
+def run_sweep(sweep: Sweep, duration: float | None, overrides: dict, progress: Progress | None,
+              scenario: Scenario | None = None) -> dict:
+    """Metrics arrays over the sweep's values; ``overrides`` = {node: {param: value}}.
+
+    ``scenario`` (default: the sweep's, loaded with ``duration``) is the base being swept.
+    """
+    scenario = scenario or load_scenario(sweep.scenario, duration=duration)
     for node, params in overrides.items():
         scenario = scenario.with_params(node, **params)
     values = np.asarray(sweep.values, dtype=float)

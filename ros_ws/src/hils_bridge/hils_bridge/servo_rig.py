@@ -1,0 +1,212 @@
+"""The servo-hydraulic damper test rig of thesis Secs. 6.2-6.3, as a batched numpy model.
+
+The rig imposes a displacement on the damper specimen and measures the force it takes
+(Fig. 6-1).  Its parts, each a parameter:
+
+* **Displacement control loop** (Instron controller, Moog D765 servo-valves, actuator): a
+  second-order low-pass from the demanded to the actual displacement whose -3 dB frequency is
+  the rated bandwidth ``rig.bandwidth_hz`` = 40 Hz (Sec. 6.2)::
+
+      x_a'' = w_n^2 (x_d(t - tau_t) - x_a) - 2 zeta w_n x_a'
+      w_3dB / w_n = sqrt(1 - 2 zeta^2 + sqrt(4 zeta^4 - 4 zeta^2 + 2))
+
+  with ``rig.damping_ratio`` zeta = 0.707 and a transport delay ``rig.transport_delay_s``
+  tau_t (controller and converter latency).  Its phase is close to a pure delay, the low
+  frequency group delay ``2 zeta / w_n + tau_t`` (5.6 ms at 40 Hz), and with the half-step
+  delay of the sampled (zero-order-held) demand this is the "approximately 6 ms" effective
+  delay the thesis identifies from the phase, dt = -phi / (360 f) (Fig. 6-5, Sec. 6.3.1).
+* **Limits**: the servo-valve flow limits the actuator velocity to ``rig.velocity_m_s``
+  (+/-1 m/s), the end stops the stroke to ``rig.stroke_m`` (+/-50 mm), and the actuator and
+  load cell carry ``rig.force_n`` (+/-25 kN).  Each saturation sets a status flag.
+* **Current amplifier** (Kepco BOP in current mode): a first-order lag of bandwidth
+  ``rig.amp_bandwidth_hz`` = 13 kHz (27 us rise time), output limited to +/-``rig.amp_current_a``
+  = 6 A (Sec. 6.2).
+* **Specimen**: a damper block (the MR damper model of Sec. 5.2) driven by the actual motion
+  and the amplifier's current; **load cell**: its force plus optional Gaussian noise
+  ``rig.noise_n`` (seeded by ``rig.seed``).
+
+The demand is held over the exchange step as a D/A converter holds it; delayed by tau_t it is
+piecewise constant with one break inside the step, so the linear loop is advanced exactly (the
+matrix exponential over each piece).  Where the motion comes within half of a velocity or
+stroke limit, the step is redone in ``rig.substeps`` exact substeps, each followed by the
+saturations.
+
+:class:`RigStation` is the rig seen through its converters (:mod:`hils_bridge.calibration`):
+channel values in and out.  The in-process ``sim`` backend and the ``udp_rig_sim`` target both
+step a station, so the two paths compute the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+from hils_bridge.calibration import Calibration
+from hils_bridge.identification import effective_delay_s, natural_frequency_rad_s
+from hils_bridge.protocol import Status
+from mr_core.block import Block, ParamSpec
+
+RIG_PARAMS = (
+    ParamSpec("rig.bandwidth_hz", 40.0, "displacement loop -3 dB bandwidth (Sec. 6.2)", unit="Hz", lo=1.0,
+              hi=1000.0, batchable=False),
+    ParamSpec("rig.damping_ratio", 0.707, "displacement loop damping ratio", lo=0.3, hi=3.0, batchable=False),
+    ParamSpec("rig.transport_delay_s", 0.0, "controller and converter latency before the loop", unit="s",
+              lo=0.0, hi=0.05, batchable=False),
+    ParamSpec("rig.substeps", 10, "loop integration substeps per exchange step", kind="int", lo=1, hi=1000,
+              batchable=False),
+    ParamSpec("rig.stroke_m", 0.05, "actuator end stops, +/-", unit="m", lo=1e-3, hi=1.0, batchable=False),
+    ParamSpec("rig.velocity_m_s", 1.0, "servo-valve velocity limit, +/-", unit="m/s", lo=1e-3, hi=20.0,
+              batchable=False),
+    ParamSpec("rig.force_n", 25000.0, "actuator and load-cell capacity, +/-", unit="N", lo=1.0, hi=1e7,
+              batchable=False),
+    ParamSpec("rig.amp_bandwidth_hz", 13000.0, "current amplifier bandwidth (Kepco BOP, Sec. 6.2)", unit="Hz",
+              lo=1.0, hi=1e6, batchable=False),
+    ParamSpec("rig.amp_current_a", 6.0, "current amplifier output limit, +/-", unit="A", lo=0.01, hi=100.0,
+              batchable=False),
+    ParamSpec("rig.failsafe_current_a", 0.0, "current the rig applies in its safe state", unit="A", lo=0.0,
+              hi=100.0, batchable=False),
+    ParamSpec("rig.noise_n", 0.0, "load-cell noise standard deviation", unit="N", lo=0.0, hi=1e4,
+              batchable=False),
+    ParamSpec("rig.seed", 0, "load-cell noise seed", kind="int", lo=0, hi=2**31 - 1, batchable=False),
+)
+
+SPECIMEN_INPUTS = ("damper/displacement", "damper/velocity", "damper/current_cmd")
+
+
+def effective_delay(params: dict, h: float) -> float:
+    """Low-frequency delay [s] from demand sample to measured sample: 2 zeta / w_n + tau_t + h / 2."""
+    return effective_delay_s(params["rig.bandwidth_hz"], params["rig.damping_ratio"], params["rig.transport_delay_s"],
+                             h)
+
+
+class ServoHydraulicRig:
+    """The rig in SI units, batched over ``n`` specimens (all with the same rig parameters)."""
+
+    def __init__(self, params: dict, specimen: Block) -> None:
+        self.p = params
+        self.specimen = specimen
+
+    def reset(self, specimen_params: dict, n: int) -> dict:
+        """Actuator at rest at 0, amplifier off; returns the measurement at t0."""
+        self.n = n
+        self.x = np.zeros(n)
+        self.v = np.zeros(n)
+        self.i = np.zeros(n)
+        self._rng = np.random.default_rng(self.p["rig.seed"])
+        force = self.specimen.reset(specimen_params, n)["damper/force"]
+        return self._measure(np.broadcast_to(force, (n,)), np.zeros(n, dtype=np.uint32))
+
+    def _discretise(self, h: float) -> None:
+        p = self.p
+        wn = natural_frequency_rad_s(p["rig.bandwidth_hz"], p["rig.damping_ratio"])
+        aug = np.zeros((3, 3))
+        aug[:2, :2] = [[0.0, 1.0], [-wn**2, -2.0 * p["rig.damping_ratio"] * wn]]
+        aug[1, 2] = wn**2
+
+        def exact(dt):  # state transition and input gain of the loop over dt with the input held
+            e = expm(aug * dt)
+            return e[:2, :2], e[:2, 2]
+
+        m, r = divmod(p["rig.transport_delay_s"], h)
+        self._m, self._r = int(m), r
+        self._pieces = [exact(r), exact(h - r)] if r > 1e-15 else [exact(h)]
+        self._sub = exact(h / p["rig.substeps"])
+        self._hist = np.zeros((self._m + 2, self.n))  # demands of steps k-m-1 .. k
+        self._h = h
+
+    def step(self, x_demand: np.ndarray, i_demand: np.ndarray, h: float) -> dict:
+        """Hold the demands over [t, t + h]; return the measurement at t + h (SI) and status flags."""
+        if getattr(self, "_h", None) != h:
+            self._discretise(h)
+        p = self.p
+        self._hist[:-1] = self._hist[1:]
+        self._hist[-1] = x_demand
+        # the delayed demand: x_d[k-m-1] for the first r of the step, then x_d[k-m]
+        inputs = [self._hist[0], self._hist[1]] if len(self._pieces) == 2 else [self._hist[1]]
+        x0, v0 = self.x, self.v
+        x, v = x0, v0
+        for (phi, gamma), u in zip(self._pieces, inputs):
+            x, v = phi[0, 0] * x + phi[0, 1] * v + gamma[0] * u, phi[1, 0] * x + phi[1, 1] * v + gamma[1] * u
+        vmax, stroke = p["rig.velocity_m_s"], p["rig.stroke_m"]
+        status = np.zeros(self.n, dtype=np.uint32)
+        if np.any(np.abs(v) > 0.5 * vmax) or np.any(np.abs(x) > 0.5 * stroke):
+            x, v, status = self._saturating(x0, v0, inputs, h)  # near a limit: substeps with the saturations
+        self.x, self.v = x, v
+        amp_max = p["rig.amp_current_a"]
+        i_cmd = np.clip(i_demand, -amp_max, amp_max)
+        status |= np.where(i_cmd != i_demand, Status.CURRENT_LIMIT, 0).astype(np.uint32)
+        tau = 1.0 / (2.0 * math.pi * p["rig.amp_bandwidth_hz"])
+        decay = math.exp(-h / tau)
+        i_mean = i_cmd + (self.i - i_cmd) * tau / h * (1.0 - decay)  # mean of the exact lag over the step
+        self.i = i_cmd + (self.i - i_cmd) * decay
+        out = self.specimen.step({"damper/displacement": x0, "damper/velocity": (self.x - x0) / h,
+                                  "damper/current_cmd": i_mean}, h)
+        return self._measure(np.broadcast_to(out["damper/force"], (self.n,)), status)
+
+    def _saturating(self, x, v, inputs, h):
+        """The step in ``rig.substeps`` exact substeps, each followed by the velocity and stroke limits."""
+        p = self.p
+        (phi, gamma), dt = self._sub, h / p["rig.substeps"]
+        vmax, stroke = p["rig.velocity_m_s"], p["rig.stroke_m"]
+        status = np.zeros(self.n, dtype=np.uint32)
+        for j in range(p["rig.substeps"]):
+            u = inputs[0] if len(inputs) == 2 and j * dt < self._r else inputs[-1]
+            x, v = phi[0, 0] * x + phi[0, 1] * v + gamma[0] * u, phi[1, 0] * x + phi[1, 1] * v + gamma[1] * u
+            fast, stop = np.abs(v) > vmax, np.abs(x) > stroke
+            v = np.clip(v, -vmax, vmax)
+            x = np.clip(x, -stroke, stroke)
+            v = np.where(stop & (x * v > 0), 0.0, v)
+            status |= np.where(fast, Status.VELOCITY_LIMIT, 0).astype(np.uint32)
+            status |= np.where(stop, Status.STROKE_LIMIT, 0).astype(np.uint32)
+        return x, v, status
+
+    def _measure(self, force: np.ndarray, status: np.ndarray) -> dict:
+        cap = self.p["rig.force_n"]
+        if self.p["rig.noise_n"] > 0.0:
+            force = force + self._rng.normal(0.0, self.p["rig.noise_n"], self.n)
+        status = status | np.where(np.abs(force) > cap, Status.FORCE_LIMIT, 0).astype(np.uint32)
+        return {"displacement": self.x.copy(), "force": np.clip(force, -cap, cap), "current": self.i.copy(),
+                "status": status}
+
+
+class RigStation:
+    """The rig behind its converters: demands and measurements in channel units (V or counts).
+
+    It also keeps the rig's own safety state: a demand flagged SAFE (or ESTOP, which latches)
+    makes the rig hold the actuator where it is and apply ``rig.failsafe_current_a``.
+    """
+
+    def __init__(self, calibration: Calibration, params: dict, specimen: Block) -> None:
+        self.cal = calibration
+        self.rig = ServoHydraulicRig(params, specimen)
+        self.failsafe = params["rig.failsafe_current_a"]
+
+    def reset(self, specimen_params: dict, n: int) -> dict:
+        self.estop = False
+        self.hold = None
+        return self._channels(self.rig.reset(specimen_params, n), np.zeros(n, dtype=np.uint32))
+
+    def step(self, x_raw, i_raw, h: float, safe: bool = False, estop: bool = False) -> dict:
+        """One exchange: channel demands in, channel measurements and status flags out."""
+        self.estop = self.estop or estop
+        x_d = self.cal["displacement_demand"].to_si(x_raw)
+        i_d = self.cal["current_demand"].to_si(i_raw)
+        flags = np.zeros(self.rig.n, dtype=np.uint32)
+        if safe or self.estop:
+            if self.hold is None:
+                self.hold = self.rig.x.copy()
+            x_d, i_d = self.hold, np.full(self.rig.n, self.failsafe)
+            flags |= np.uint32(Status.SAFE_STATE | (Status.ESTOP if self.estop else 0))
+        else:
+            self.hold = None
+        return self._channels(self.rig.step(np.broadcast_to(x_d, (self.rig.n,)),
+                                            np.broadcast_to(i_d, (self.rig.n,)), h), flags)
+
+    def _channels(self, si: dict, flags: np.ndarray) -> dict:
+        out = {"status": si["status"] | flags}
+        for name in ("displacement", "force", "current"):
+            out[name], over = self.cal[name].to_channel(si[name])
+            out["status"] |= np.where(over, Status.OVER_RANGE, 0).astype(np.uint32)
+        return out

@@ -1,0 +1,27 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>hils_bridge</name>
+  <version>0.1.0</version>
+  <description>Hardware-in-the-loop bridge (thesis ch. 6): a lifecycle node with the damper node's topics that drives a servo-hydraulic rig through an I/O backend (in-process simulated rig, or UDP to a real-time I/O target); the UDP rig simulator.</description>
+  <maintainer email="maintainers@mr-suspension.dev">MR suspension maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>mr_core</exec_depend>
+  <exec_depend>mr_damper_model</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,37 @@
+# hils_sdof_sim over the UDP protocol (PROTOCOL.md): the bridge talks to udp_rig_sim, a real-time
+# target serving the same simulated rig, over loopback.  Only the damper lines differ from hils_sdof_model.
+graph:
+  description: "Ch. 6 SDOF isolator (80 kg, 78.5 kN/m), Butterworth 25 Hz input, linearised skyhook D_MR = 3 kNs/m with the 6 ms virtual velocity sensor (Sec. 6.3.2); HILS bridge over UDP to udp_rig_sim"
+  mode: lockstep
+  h: 0.001
+  duration: 30.0
+  seed: 1
+  nodes:
+    damper: hils_bridge/hils_bridge_node
+  companions:
+    damper: hils_bridge/udp_rig_sim
+  analysis: {skip_s: 2.0}
+road:
+  ros__parameters:
+    model: filtered_noise
+    shape: butter25
+    # white noise of constant velocity amplitude through the 25 Hz Butterworth (Sec. 6.3); the thesis gives no
+    # level: 0.3 m/s puts the RMS working space at 2-5 mm, the range of Fig. 6-8
+    velocity_rms: 0.3
+plant:
+  ros__parameters:
+    model: mass_isolator_ch6
+damper:
+  ros__parameters:
+    model: mr_dynamic
+    backend: udp
+controller:
+  ros__parameters:
+    model: semi_active
+    strategy: linearised_skyhook
+    D: 3000.0
+    # force generator gains tuned for our damper model by `mrs tune-fl` (sdof_linearised_skyhook.yaml)
+    G: 0.000434
+    B: 2.5
+    # the virtual velocity sensor of Fig. 6-6: the rig's effective delay (mrs identify-actuator)
+    sensor_delay_s: 0.006

@@ -1,0 +1,53 @@
+"""Command watchdog (DESIGN 7): a fail-safe value replaces a command that has gone stale.
+
+Pure logic, no rclpy: the caller passes monotonic times and a logger.  A command is stale when
+its age (now minus its last arrival, or minus the start of the run if none has arrived yet)
+exceeds ``period_s``.  Each trip is recorded with the age at which it was detected, so the
+fail-safe latency (age at trip minus the period) can be measured and reported.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from mr_core.block import ParamSpec
+
+#: Node parameters of every node with a command watchdog (damper node, HILS bridge).
+WATCHDOG_PARAMS = (
+    ParamSpec("watchdog.period_s", 0.05, "commands older than this are stale (realtime)", unit="s",
+              lo=1e-3, hi=10.0, batchable=False),
+    ParamSpec("failsafe_current", 0.0, "current applied while commands are stale", unit="A", lo=0.0, hi=2.0,
+              batchable=False),
+)
+
+
+@dataclass
+class CommandWatchdog:
+    """Stale-command detector for one topic; ``failsafe`` is the value applied while stale."""
+
+    topic: str
+    period_s: float
+    failsafe: float
+    stale: bool = False
+    trips: int = 0
+    trip_ages_s: list[float] = field(default_factory=list)
+
+    def check(self, arrived: float | None, started: float, now: float, logger) -> bool:
+        """Update and return the stale state for a command last received at ``arrived``."""
+        age = now - (arrived if arrived is not None else started)
+        if age > self.period_s:
+            if not self.stale:
+                self.stale = True
+                self.trips += 1
+                self.trip_ages_s.append(age)
+                logger.error(f"'{self.topic}' stale for {age * 1e3:.1f} ms (> {self.period_s * 1e3:.1f} ms): "
+                             f"applying fail-safe current {self.failsafe} A")
+        elif self.stale:
+            self.stale = False
+            logger.warning(f"'{self.topic}' fresh again: commanded current restored")
+        return self.stale
+
+    def diagnostics(self) -> dict[str, str]:
+        last = f"{self.trip_ages_s[-1] * 1e3:.2f}" if self.trip_ages_s else ""
+        return {"failsafe_active": str(self.stale), "failsafe_events": str(self.trips),
+                "watchdog_period_ms": f"{self.period_s * 1e3:.1f}", "watchdog_last_trip_age_ms": last}
