@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import pytest
+from rclpy.executors import SingleThreadedExecutor
 
 from mr_bringup.runner import claim_domain_id
 
@@ -40,3 +41,16 @@ def mrs(args: list[str], domain: int, timeout: float = 300.0, check: bool = True
 
 def mrs_json(args: list[str], domain: int, timeout: float = 300.0) -> dict:
     return json.loads(mrs([*args, "--json"], domain, timeout).stdout)
+
+
+def call(node, srv_type, name, request, timeout=20.0):
+    """Call service ``name`` from ``node`` and return the response (asserting it came)."""
+    client = node.create_client(srv_type, name)
+    assert client.wait_for_service(timeout_sec=timeout), f"service {name} not available"
+    future = client.call_async(request)
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    executor.spin_until_future_complete(future, timeout_sec=timeout)
+    executor.remove_node(node)
+    assert future.done(), f"no answer from {name}"
+    return future.result()

@@ -8,24 +8,11 @@ import time
 import pytest
 import rclpy
 from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from graph_util import isolated_env, needs_install
+from graph_util import call, isolated_env, needs_install
 
 pytestmark = [needs_install]
-
-
-def call(node, srv_type, name, request, timeout=20.0):
-    client = node.create_client(srv_type, name)
-    assert client.wait_for_service(timeout_sec=timeout), f"service {name} not available"
-    future = client.call_async(request)
-    executor = SingleThreadedExecutor(context=node.context)
-    executor.add_node(node)
-    executor.spin_until_future_complete(future, timeout_sec=timeout)
-    executor.remove_node(node)
-    assert future.done(), f"no answer from {name}"
-    return future.result()
 
 
 @pytest.mark.timeout(120)

@@ -116,6 +116,18 @@ class HilsBridgeNode(LifecycleNodeMixin, BlockNode):
             self._close()
         return TransitionCallbackReturn.SUCCESS
 
+    def _LifecycleNodeMixin__on_change_state(self, request, response):  # noqa: N802 (rclpy's private name)
+        """``~/change_state``: an unavailable transition is refused, not raised (rclpy's handler would
+        raise and take the node, and with it the rig's supervision, down)."""
+        wanted = request.transition.label or request.transition.id
+        available = [t[:2] for t in self._state_machine.available_transitions]
+        if not any(wanted in t for t in available):
+            self.get_logger().warning(f"transition {wanted!r} refused in state '{self.lifecycle_state()}'; "
+                                      f"available: {', '.join(label for _, label in available)}")
+            response.success = False
+            return response
+        return LifecycleNodeMixin._LifecycleNodeMixin__on_change_state(self, request, response)
+
     def _stop_io(self, reason: str) -> None:
         self.enabled = False
         self.started = False
@@ -192,7 +204,7 @@ class HilsBridgeNode(LifecycleNodeMixin, BlockNode):
             return response
         self.block.emergency_stop()
         self._safe_exchange()
-        x, i = self.block.measured["displacement"][0], self.block.x_prev[0]
+        x, i = self.block.measured["displacement"][0], self.block.i_prev[0]
         self.get_logger().error("EMERGENCY STOP: rig latched in its safe state")
         response.success = True
         response.message = (f"emergency stop latched: rig holding at {x * 1e3:.2f} mm, {i:.3f} A; "
@@ -211,6 +223,8 @@ class HilsBridgeNode(LifecycleNodeMixin, BlockNode):
             return DiagnosticStatus.WARN, f"{state}: rig not running"
         if self.block.safe_reason:
             return DiagnosticStatus.WARN, f"safe state: {self.block.safe_reason}"
+        if self.watchdog.warning():
+            return DiagnosticStatus.WARN, self.watchdog.warning()
         return level, message
 
     def diagnostic_values(self) -> dict:

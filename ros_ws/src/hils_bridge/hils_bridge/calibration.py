@@ -89,7 +89,7 @@ def load_calibration(path: str | pathlib.Path | None = None) -> Calibration:
         raise CalibrationError(f"calibration file '{path}': needs 'version: 1' and a 'channels:' mapping")
     given = doc["channels"]
     missing = [c for c in CHANNELS if c not in given]
-    unknown = sorted(set(given) - set(CHANNELS))
+    unknown = sorted(str(c) for c in set(given) - set(CHANNELS))
     if missing or unknown:
         raise CalibrationError(f"calibration file '{path}': channels must be exactly {', '.join(CHANNELS)}"
                                + (f"; missing {', '.join(missing)}" if missing else "")

@@ -153,9 +153,12 @@ class ServoHydraulicRig:
         status = np.zeros(self.n, dtype=np.uint32)
         for j in range(p["rig.substeps"]):
             u = inputs[0] if len(inputs) == 2 and j * dt < self._r else inputs[-1]
+            start = x
             x, v = phi[0, 0] * x + phi[0, 1] * v + gamma[0] * u, phi[1, 0] * x + phi[1, 1] * v + gamma[1] * u
-            fast, stop = np.abs(v) > vmax, np.abs(x) > stroke
+            fast = np.abs(v) > vmax
             v = np.clip(v, -vmax, vmax)
+            x = np.clip(x, start - vmax * dt, start + vmax * dt)  # the valve's flow limits the travel too
+            stop = np.abs(x) > stroke
             x = np.clip(x, -stroke, stroke)
             v = np.where(stop & (x * v > 0), 0.0, v)
             status |= np.where(fast, Status.VELOCITY_LIMIT, 0).astype(np.uint32)

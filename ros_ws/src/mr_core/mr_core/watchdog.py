@@ -47,6 +47,10 @@ class CommandWatchdog:
             logger.warning(f"'{self.topic}' fresh again: commanded current restored")
         return self.stale
 
+    def warning(self) -> str | None:
+        """The diagnostic message while the fail-safe is applied (a WARN), else None."""
+        return f"fail-safe current {self.failsafe} A: '{self.topic}' stale" if self.stale else None
+
     def diagnostics(self) -> dict[str, str]:
         last = f"{self.trip_ages_s[-1] * 1e3:.2f}" if self.trip_ages_s else ""
         return {"failsafe_active": str(self.stale), "failsafe_events": str(self.trips),

@@ -7,6 +7,8 @@ commands arrive again.
 
 import time
 
+from diagnostic_msgs.msg import DiagnosticStatus
+
 from mr_core.node_runtime import BlockNode, run
 from mr_core.watchdog import CommandWatchdog
 from mr_damper_model.models import MODELS, NODE_PARAMS
@@ -28,6 +30,11 @@ class DamperNode(BlockNode):
         if self.watchdog.check(self.arrival[CURRENT], self._t_start, time.monotonic(), self.get_logger()):
             values[CURRENT] = self.watchdog.failsafe
         return values
+
+    def health(self):
+        level, message = super().health()
+        warning = self.watchdog.warning()
+        return (max(level, DiagnosticStatus.WARN), warning) if warning and not self._error else (level, message)
 
     def diagnostic_values(self):
         return {**super().diagnostic_values(), **self.watchdog.diagnostics()}

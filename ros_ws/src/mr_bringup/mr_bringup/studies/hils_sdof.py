@@ -18,7 +18,9 @@ each as two simulations (Sec. 6.3.1):
 Each gain sweep is one vectorised batch on the offline engine (the bridge's block runs the same
 rig as the node).  The conclusions the thesis draws (Figs. 6-9 and 6-10) are checked on the
 result: the actuator dynamics raise the RMS acceleration, while the ranking of the strategies
-and each strategy's optimum gain (minimum RMS acceleration) stay those of the idealised case.
+and each strategy's optimum gain stay those of the idealised case.  The optimum is the gain of
+least RMS acceleration; as the minima are flat, "stays optimal" is measured as the *regret*: how
+much worse the idealised (real) system is with the HILS-optimal gain than with its own optimum.
 """
 
 from __future__ import annotations
@@ -91,7 +93,7 @@ def acc_at_ws(rows: list[dict], ws_mm: float) -> float:
 def conclusions(result: dict) -> dict:
     """The quantities behind the thesis' Sec. 6.3.3 conclusions, per simulation and strategy."""
     out = {"optimum_gain": {}, "optimum_rms_acc": {}, "mean_rms_acc": {}, f"acc_at_ws_{WS_COMPARE_MM}mm": {},
-           "ranking_at_ws": {}}
+           "ranking_at_ws": {}, "hils_optimum_regret_pct": {}}
     for sim in SIMULATIONS:
         rows = result[sim]
         out["optimum_gain"][sim] = {s: optimum(r)["gain"] for s, r in rows.items()}
@@ -100,6 +102,9 @@ def conclusions(result: dict) -> dict:
         at = {s: acc_at_ws(r, WS_COMPARE_MM) for s, r in rows.items()}
         out[f"acc_at_ws_{WS_COMPARE_MM}mm"][sim] = at
         out["ranking_at_ws"][sim] = sorted(at, key=lambda s: at[s])
+    for s, rows in result["ideal"].items():
+        chosen = next(r for r in rows if r["gain"] == out["optimum_gain"]["hils"][s])
+        out["hils_optimum_regret_pct"][s] = 100.0 * (chosen["rms_acc"] / optimum(rows)["rms_acc"] - 1.0)
     at = out[f"acc_at_ws_{WS_COMPARE_MM}mm"]["hils"]
     out["hils_skyhook_vs_onoff_pct"] = 100.0 * (1.0 - at["linearised_skyhook"] / at["onoff_skyhook"])
     out["hils_skyhook_vs_linearised_pct"] = 100.0 * (1.0 - at["linearised_skyhook"] / at["linearised"])
@@ -168,7 +173,8 @@ def _report(out: pathlib.Path, result: dict) -> pathlib.Path:
             f"{', '.join(c['ranking_at_ws']['hils'])} |",
             "| The optimum controller parameter determined from a HILS test remains optimal in the real system. | "
             + "; ".join(f"{LABELS[s]}: {c['optimum_gain']['ideal'][s]:g} (ideal) vs {c['optimum_gain']['hils'][s]:g}"
-                        " (HILS)" for s in LABELS) + " |",
+                        f" (HILS), costing the real system {c['hils_optimum_regret_pct'][s]:.1f} %" for s in LABELS)
+            + " |",
             f"| At 3.6 mm RMS working space linearised skyhook is 17.5 % below on/off and 36 % below linearised "
             f"(HILS). | {c['hils_skyhook_vs_onoff_pct']:.1f} % below on/off, "
             f"{c['hils_skyhook_vs_linearised_pct']:.1f} % below linearised |",

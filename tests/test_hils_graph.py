@@ -1,0 +1,210 @@
+"""Must-show (issue 5): the HILS bridge is a drop-in for the damper node, and its UDP path over
+loopback gives the in-process sim backend's result, surviving dropped and corrupted packets."""
+
+from __future__ import annotations
+
+import copy
+import socket
+import subprocess
+import sys
+import threading
+
+import numpy as np
+import pytest
+import yaml
+
+from graph_util import mrs_json, needs_install
+from hils_bridge.backends import UdpBackend
+from hils_bridge.chain import HilsBridge
+from mr_bringup.scenario import find_scenario_dir, load_scenario, scenario_names
+
+BRIDGE = "hils_bridge/hils_bridge_node"
+
+
+def scenario_doc(name: str) -> dict:
+    return yaml.safe_load((find_scenario_dir() / f"{name}.yaml").read_text())
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_every_mr_damper_scenario_takes_the_bridge_with_one_line(tmp_path):
+    """Swapping mr_damper_node for hils_bridge_node needs no other change (every shipped scenario)."""
+    swapped = []
+    for name in scenario_names():
+        doc = scenario_doc(name)
+        model = (doc.get("damper") or {}).get("ros__parameters", {}).get("model", "mr_dynamic")
+        if "damper" not in doc or model not in ("mr_dynamic", "viscous"):
+            continue  # no damper, or an ideal force actuator (no specimen a displacement rig can test)
+        doc["graph"].setdefault("nodes", {})["damper"] = BRIDGE
+        path = tmp_path / f"{name}.yaml"
+        path.write_text(yaml.safe_dump(doc))
+        sc = load_scenario(str(path))
+        assert (sc.nodes["damper"].package, sc.nodes["damper"].executable) == tuple(BRIDGE.split("/"))
+        assert sc.nodes["damper"].kind.lifecycle
+        swapped.append(name)
+    print("swapped:", swapped)
+    assert len(swapped) >= 8
+
+
+def test_hils_scenarios_are_their_damper_node_twin_but_for_the_damper_lines():
+    model, sim, udp = (scenario_doc(n) for n in ("hils_sdof_model", "hils_sdof_sim", "hils_sdof_udp"))
+
+    def strip(doc):
+        doc = copy.deepcopy(doc)
+        doc["graph"].pop("description")
+        doc["graph"].pop("nodes", None)
+        doc["graph"].pop("companions", None)
+        for key in ("backend", "udp.bind", "udp.peer"):
+            doc["damper"]["ros__parameters"].pop(key, None)
+        return doc
+
+    assert sim["graph"]["nodes"] == {"damper": BRIDGE} and "backend" not in sim["damper"]["ros__parameters"]
+    assert udp["graph"]["companions"] == {"damper": "hils_bridge/udp_rig_sim"}
+    assert udp["damper"]["ros__parameters"]["backend"] == "udp"
+    assert strip(sim) == strip(model) == strip(udp)
+
+
+@needs_install
+@pytest.mark.graph
+@pytest.mark.timeout(300)
+def test_swapped_graph_runs_and_equals_the_engine(domain, tmp_path):
+    doc = scenario_doc("sdof_onoff_skyhook")
+    doc["graph"].setdefault("nodes", {})["damper"] = BRIDGE
+    path = tmp_path / "sdof_onoff_hils.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    args = ["--duration", "4", "--no-plots"]  # metrics skip the first 2 s
+    graph = mrs_json(["run", str(path), *args, "--bag", str(tmp_path / "run")], domain)
+    engine = mrs_json(["sim", str(path), *args, "--bag", str(tmp_path / "sim")], domain)
+    damper_node = mrs_json(["sim", "sdof_onoff_skyhook", *args, "--bag", str(tmp_path / "model")], domain)
+    print("bridge graph:", graph["metrics"], "\ndamper node:", damper_node["metrics"])
+    for key, value in engine["metrics"].items():
+        assert graph["metrics"][key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
+    assert graph["metrics"]["rms_body_acc"] != pytest.approx(damper_node["metrics"]["rms_body_acc"], rel=1e-3)
+
+
+@needs_install
+@pytest.mark.graph
+@pytest.mark.timeout(300)
+def test_udp_graph_equals_in_process_sim_backend_within_noise(domain, tmp_path):
+    doc = scenario_doc("hils_sdof_udp")
+    bridge, target = free_port(), free_port()
+    doc["damper"]["ros__parameters"].update({"udp.bind": f"127.0.0.1:{bridge}", "udp.peer": f"127.0.0.1:{target}",
+                                             "rig.noise_n": 20.0})
+    path = tmp_path / "udp.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    args = ["--duration", "4", "--no-plots"]  # metrics skip the first 2 s
+    udp = mrs_json(["run", str(path), *args, "--bag", str(tmp_path / "udp")], domain)
+    sim = mrs_json(["sim", str(path), *args, "--bag", str(tmp_path / "sim")], domain)  # engine: the sim backend
+    quiet = mrs_json(["sim", "hils_sdof_sim", *args, "--bag", str(tmp_path / "quiet")], domain)
+    print("udp graph:", udp["metrics"], "\nsim backend:", sim["metrics"], "\nno load-cell noise:", quiet["metrics"])
+    for key, value in sim["metrics"].items():  # same seeded load-cell noise: equal to round-off
+        assert udp["metrics"][key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
+    assert udp["metrics"]["rms_body_acc"] == pytest.approx(quiet["metrics"]["rms_body_acc"], rel=0.05)
+    assert udp["metrics"]["rms_body_acc"] != quiet["metrics"]["rms_body_acc"]
+
+
+class LossyLink:
+    """A UDP relay between the bridge and the target that drops, corrupts and duplicates packets.
+
+    ``faults`` maps (direction, packet number) -> "drop" | "corrupt" | "duplicate"; direction is
+    "demand" (bridge -> target) or "measurement".
+    """
+
+    def __init__(self, target: tuple, faults: dict) -> None:
+        self.target, self.faults = target, faults
+        self.to_bridge = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.to_bridge.bind(("127.0.0.1", 0))   # the bridge's peer
+        self.to_target = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.to_target.bind(("127.0.0.1", 0))   # the target's peer
+        self.bridge = None
+        self.count = {"demand": 0, "measurement": 0}
+        self.done = False
+        self.threads = [threading.Thread(target=self._relay, args=a, daemon=True)
+                        for a in ((self.to_bridge, self.to_target, "demand"),
+                                  (self.to_target, self.to_bridge, "measurement"))]
+        for t in self.threads:
+            t.start()
+
+    def _relay(self, rx: socket.socket, tx: socket.socket, direction: str) -> None:
+        rx.settimeout(0.1)
+        while not self.done:
+            try:
+                data, addr = rx.recvfrom(2048)
+            except TimeoutError:
+                continue
+            if direction == "demand":
+                self.bridge = addr
+            self.count[direction] += 1
+            fault = self.faults.get((direction, self.count[direction]))
+            dest = self.target if direction == "demand" else self.bridge
+            if fault == "drop":
+                continue
+            if fault == "corrupt":
+                data = data[:30] + bytes([data[30] ^ 0x10]) + data[31:]
+            tx.sendto(data, dest)
+            if fault == "duplicate":
+                tx.sendto(data, dest)
+
+    def close(self) -> None:
+        self.done = True
+        for t in self.threads:
+            t.join()
+        self.to_bridge.close()
+        self.to_target.close()
+
+
+def drive(block: HilsBridge, steps: int = 300, h: float = 1e-3) -> np.ndarray:
+    t = np.arange(steps) * h
+    x, v = 0.004 * np.sin(2 * np.pi * 5 * t), 0.004 * 2 * np.pi * 5 * np.cos(2 * np.pi * 5 * t)
+    current = 0.5 + 0.5 * np.sign(np.sin(2 * np.pi * 3 * t))
+    return np.array([block.step({"damper/displacement": x[k:k + 1], "damper/velocity": v[k:k + 1],
+                                 "damper/current_cmd": current[k:k + 1]}, h)["damper/force"][0]
+                     for k in range(steps)])
+
+
+@pytest.mark.timeout(120)
+def test_udp_packet_loss_and_corruption_detected_counted_survived():
+    """Dropped, corrupted, duplicated and foreign packets are counted; the forces equal the sim backend's."""
+    target = ("127.0.0.1", free_port())
+    faults = {("demand", 30): "drop", ("measurement", 60): "drop", ("measurement", 90): "corrupt",
+              ("demand", 120): "corrupt", ("measurement", 150): "duplicate"}
+    link = LossyLink(target, faults)
+    bridge_addr = f"127.0.0.1:{free_port()}"
+    rig = subprocess.Popen([sys.executable, "-m", "hils_bridge.udp_rig_sim", "--bind", f"{target[0]}:{target[1]}",
+                            "--peer", f"127.0.0.1:{link.to_target.getsockname()[1]}", "--h", "0.001",
+                            "--mode", "lockstep"], stderr=subprocess.PIPE, text=True)
+    assert "serving" in rig.stderr.readline()
+    udp = UdpBackend(bridge_addr, f"127.0.0.1:{link.to_bridge.getsockname()[1]}", timeout_s=0.1, retries=3)
+    udp.open()
+    stray = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        block = HilsBridge()
+        block.attach(udp)
+        block.reset({}, 1)
+        stray.sendto(b"not a packet from the peer", udp.bind)
+        forces = drive(block)
+        health = udp.health()
+    finally:
+        stray.close()
+        udp.close()
+        link.close()
+        rig.terminate()
+        target_log = rig.communicate(timeout=10)[1]
+    reference = HilsBridge()
+    reference.reset({}, 1)
+    np.testing.assert_array_equal(forces, drive(reference))  # survived: bit-identical to the sim backend
+    print("bridge:", {k: v for k, v in health.items() if k.startswith("udp.")}, "\ntarget:", target_log.strip())
+    # each lost or rejected packet costs one timeout and one retransmission of the demand (a loaded machine
+    # may add a late answer: one more timeout, and the late answer is then counted stale)
+    timeouts = int(health["udp.timeouts"])
+    assert timeouts >= 4 and int(health["udp.retransmits"]) == timeouts
+    assert int(health["udp.stale"]) >= 1 + (timeouts - 4)
+    assert int(health["udp.rejected_crc"]) == 1 and int(health["udp.foreign"]) == 1
+    assert '"rejected_crc": 1' in target_log
+    answered = int(target_log.split('"retransmits_answered": ')[1].split(",")[0])
+    assert answered >= 2  # the lost and the corrupted answer, resent from the cache
+    assert '"steps": 300' in target_log  # a retransmitted demand is answered from the cache, never stepped twice
