@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from hils_bridge.calibration import SOURCE_FILE
+from hils_bridge.calibration import default_file
 from hils_bridge.chain import BRIDGE_MODELS, CLAMPS, HilsBridge, HilsBridgeViscous
 from hils_bridge.protocol import Status
 from hils_bridge.servo_rig import effective_delay
@@ -280,7 +280,7 @@ def test_calibration_is_transparent_in_range(tmp_path):
     path.write_text(yaml.safe_dump(doc))
     ref_f, ref_x, ref_block = _history({})
     f, x, block = _history({"calibration_file": str(path)})
-    assert block.cal.source == str(path) and ref_block.cal.source == str(SOURCE_FILE)
+    assert block.cal.source == str(path) and ref_block.cal.source == str(default_file())
     assert np.abs(ref_f).max() > 1000.0
     np.testing.assert_allclose(f, ref_f, rtol=1e-9, atol=1e-9 * np.abs(ref_f).max())
     np.testing.assert_allclose(x, ref_x, rtol=1e-9, atol=1e-9 * np.abs(ref_x).max())
