@@ -2,6 +2,7 @@
 
 import math
 import pathlib
+import random
 import struct
 import zlib
 from dataclasses import replace
@@ -218,7 +219,7 @@ PACKETS = st.one_of(
 )
 
 
-@settings(max_examples=20000, deadline=None, database=None)
+@settings(max_examples=3000, deadline=None, database=None)
 @given(packet=PACKETS, key=st.sampled_from([None, KEY]), expect=st.sampled_from([None, DEMAND, MEASUREMENT]))
 def test_decode_never_crashes(packet, key, expect):
     try:
@@ -232,6 +233,32 @@ def test_decode_never_crashes(packet, key, expect):
     counters = PacketCounters()
     assert counters.decode(packet, key, expect) == result
     assert (counters.ok, counters.total_rejected) == ((0, 1) if result is None else (1, 0))
+
+
+def test_mutation_fuzz_100k_never_crashes_and_counts_every_bad_packet():
+    """100 000 mutated packets (bit flips, truncations, splices, random bytes, some resealed with a
+    valid CRC so the later checks run): the receiver never raises and counts every packet."""
+    rng = random.Random(5)
+    counters = PacketCounters()
+    n, bad = 100_000, 0
+    for i in range(n):
+        packet = bytearray(rng.choice(VALID))
+        kind = i % 4
+        if kind == 0:
+            for _ in range(rng.randint(1, 4)):
+                packet[rng.randrange(len(packet))] ^= 1 << rng.randrange(8)
+        elif kind == 1:
+            packet = packet[:rng.randrange(len(packet))]
+        elif kind == 2:
+            packet = bytearray(_splice(bytes(packet), rng.randrange(100), rng.randrange(100),
+                                       rng.randbytes(rng.randrange(40)), rng.random() < 0.5, True))
+        else:
+            packet = bytearray(rng.randbytes(rng.randrange(120)))
+        result = counters.decode(bytes(packet), rng.choice((None, KEY)), rng.choice((None, DEMAND, MEASUREMENT)))
+        bad += result is None
+    print(f"fuzz: {n} packets, {bad} rejected by reason {counters.rejected}, {counters.ok} accepted")
+    assert counters.ok + counters.total_rejected == n and counters.total_rejected == bad
+    assert bad > 0.95 * n and all(counters.rejected[r] > 0 for r in ("short", "crc", "length", "auth", "noauth"))
 
 
 def test_worked_example_matches_spec():
