@@ -17,13 +17,13 @@ it); ``UdpBackend`` talks the versioned protocol of ``PROTOCOL.md`` to a real-ti
 
 from __future__ import annotations
 
-import socket
 import time
 
 import numpy as np
 
 from hils_bridge import protocol
 from hils_bridge.calibration import Calibration
+from hils_bridge.link import PeerLink
 from hils_bridge.protocol import DemandFlag
 from hils_bridge.servo_rig import RigStation
 from mr_core.block import Block
@@ -88,22 +88,20 @@ class UdpBackend:
                  lockstep: bool = True) -> None:
         self.bind, self.peer = parse_address(bind, "udp.bind"), parse_address(peer, "udp.peer")
         self.timeout_s, self.retries, self.key, self.lockstep = timeout_s, retries, key, lockstep
-        self.sock: socket.socket | None = None
-        self.counters = protocol.PacketCounters()
+        self.link: PeerLink | None = None
         self.seq = 0
-        self.sent = self.timeouts = self.retransmits = self.foreign = self.stale = 0
+        self.sent = self.timeouts = self.retransmits = self.stale = 0
         self.last: dict | None = None  # newest measurement (realtime)
         self.last_rx = None
         self.rtt = []
 
     def open(self) -> None:
         try:
-            self.peer = socket.getaddrinfo(*self.peer, socket.AF_INET, socket.SOCK_DGRAM)[0][4]
-            self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            self.sock.bind(self.bind)
+            self.link = PeerLink(self.bind, self.peer, self.key, protocol.MEASUREMENT)
         except OSError as exc:
-            self.close()
-            raise BackendError(f"cannot bind UDP {self.bind[0]}:{self.bind[1]} for peer {self.peer}: {exc}") from None
+            raise BackendError(f"cannot bind UDP {self.bind[0]}:{self.bind[1]} for peer "
+                               f"{self.peer[0]}:{self.peer[1]}: {exc}") from None
+        self.peer = self.link.peer
 
     def start(self) -> None:
         self._drain()
@@ -140,27 +138,14 @@ class UdpBackend:
 
     def _send(self, demand) -> None:
         try:
-            self.sock.sendto(protocol.encode_demand(demand, self.key), self.peer)
+            self.link.send(protocol.encode_demand(demand, self.key))
             self.sent += 1
         except OSError as exc:
             raise BackendError(f"UDP send to {self.peer[0]}:{self.peer[1]} failed: {exc}") from None
 
-    def _receive(self, timeout: float):
-        """One valid measurement from the peer within ``timeout`` s, else None (bad ones counted)."""
-        self.sock.settimeout(timeout if timeout > 0 else 0.0)
-        try:
-            data, addr = self.sock.recvfrom(2048)
-        except (BlockingIOError, TimeoutError):
-            return None
-        if addr != self.peer:
-            self.foreign += 1
-            return False
-        m = self.counters.decode(data, self.key, expect=protocol.MEASUREMENT)
-        return m if m is not None else False
-
     def _await(self, seq: int, deadline: float):
         while (left := deadline - time.monotonic()) > 0:
-            m = self._receive(left)
+            m = self.link.receive(left)
             if m is None:
                 return None
             if m is False:
@@ -172,7 +157,7 @@ class UdpBackend:
         return None
 
     def _drain(self) -> None:
-        while (m := self._receive(0.0)) is not None:
+        while (m := self.link.receive(0.0)) is not None:
             if m is not False:
                 self._accept(m)
 
@@ -183,17 +168,17 @@ class UdpBackend:
         return self.last
 
     def close(self) -> None:
-        if self.sock is not None:
-            self.sock.close()
-            self.sock = None
+        if self.link is not None:
+            self.link.close()
+            self.link = None
 
     def health(self) -> dict[str, str]:
         rtt = np.array(self.rtt) * 1e3 if self.rtt else np.zeros(1)
-        bad = self.counters.as_dict()
+        bad = self.link.counters.as_dict() if self.link else {}
         return {"backend": self.name, "udp.bind": f"{self.bind[0]}:{self.bind[1]}",
                 "udp.peer": f"{self.peer[0]}:{self.peer[1]}", "udp.sent": str(self.sent),
                 "udp.timeouts": str(self.timeouts), "udp.retransmits": str(self.retransmits),
-                "udp.foreign": str(self.foreign), "udp.stale": str(self.stale),
+                "udp.foreign": str(self.link.foreign if self.link else 0), "udp.stale": str(self.stale),
                 "udp.rtt_p50_ms": f"{np.median(rtt):.3f}", "udp.rtt_max_ms": f"{rtt.max():.3f}",
                 **{f"udp.{k}": str(v) for k, v in bad.items()}}
 

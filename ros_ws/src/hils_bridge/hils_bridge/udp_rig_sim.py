@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import signal
-import socket
 import sys
 import time
 
@@ -32,6 +31,7 @@ import yaml
 from hils_bridge import protocol
 from hils_bridge.backends import BackendError, parse_address
 from hils_bridge.calibration import CalibrationError, load_calibration
+from hils_bridge.link import PeerLink
 from hils_bridge.models import MODELS, NODE_PARAMS
 from hils_bridge.protocol import DemandFlag, Status
 from hils_bridge.servo_rig import RigStation
@@ -55,11 +55,8 @@ class RigServer:
                  realtime: bool, stale_s: float) -> None:
         self.station, self.specimen_params = station, specimen_params
         self.h, self.key, self.realtime, self.stale_s = h, key, realtime, stale_s
-        self.peer = peer
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(bind)
-        self.counters = protocol.PacketCounters()
-        self.foreign = self.steps = self.retransmits = self.stale_events = 0
+        self.link = PeerLink(bind, peer, key, protocol.DEMAND)
+        self.steps = self.retransmits = self.stale_events = 0
         self.seq = 0
         self.stopping = False
 
@@ -71,18 +68,6 @@ class RigServer:
             self._serve_realtime()
         else:
             self._serve_lockstep()
-
-    def _receive(self, timeout: float):
-        self.sock.settimeout(timeout if timeout > 0 else 0.0)
-        try:
-            data, addr = self.sock.recvfrom(2048)
-        except (BlockingIOError, TimeoutError):
-            return None
-        if addr != self.peer:
-            self.foreign += 1
-            return False
-        d = self.counters.decode(data, self.key, expect=protocol.DEMAND)
-        return d if d is not None else False
 
     def _step(self, d, stale: bool = False) -> bytes:
         m = self.station.step(np.array([d.displacement]), np.array([d.current]), self.h,
@@ -97,33 +82,33 @@ class RigServer:
 
     def _serve_lockstep(self) -> None:
         while not self.stopping:
-            d = self._receive(0.2)
+            d = self.link.receive(0.2)
             if not d:
                 continue
             if d.seq == self._cache_seq:
                 self.retransmits += 1  # a lost answer: resend it, do not step again
             else:
                 self._cache, self._cache_seq = self._step(d), d.seq
-            self.sock.sendto(self._cache, self.peer)
+            self.link.send(self._cache)
 
     def _serve_realtime(self) -> None:
         newest, newest_at = None, time.monotonic()
         tick = time.monotonic()
         while not self.stopping:
-            while (d := self._receive(0.0)) is not None:
+            while (d := self.link.receive(0.0)) is not None:
                 if d:
                     newest, newest_at = d, time.monotonic()
             stale = time.monotonic() - newest_at > self.stale_s
             if stale and newest is not None:
                 self.stale_events += 1
             hold = newest or protocol.Demand(seq=0, stamp_ns=0, displacement=0.0, current=0.0)
-            self.sock.sendto(self._step(hold, stale=stale or newest is None), self.peer)
+            self.link.send(self._step(hold, stale=stale or newest is None))
             tick += self.h
             time.sleep(max(0.0, tick - time.monotonic()))
 
     def stats(self) -> dict:
-        return {"steps": self.steps, "retransmits_answered": self.retransmits, "foreign": self.foreign,
-                "stale_ticks": self.stale_events, **self.counters.as_dict()}
+        return {"steps": self.steps, "retransmits_answered": self.retransmits, "foreign": self.link.foreign,
+                "stale_ticks": self.stale_events, **self.link.counters.as_dict()}
 
 
 def build(argv=None) -> tuple[RigServer, dict]:
@@ -149,12 +134,12 @@ def build(argv=None) -> tuple[RigServer, dict]:
     mode = args.mode or given.get("mode", "lockstep")
     key = protocol.load_key(node["udp.key_file"]) if node["udp.key_file"] else None
     bind = parse_address(args.bind or node["udp.peer"], "--bind")
-    peer = socket.getaddrinfo(*parse_address(args.peer or node["udp.bind"], "--peer"), socket.AF_INET,
-                              socket.SOCK_DGRAM)[0][4]
+    peer = parse_address(args.peer or node["udp.bind"], "--peer")
     specimen = {k: v for k, v in params.items() if k in {s.name for s in block_cls.SPECIMEN.PARAMS}}
     rig = {k: v for k, v in params.items() if k.startswith("rig.")}
     station = RigStation(load_calibration(params["calibration_file"]), rig, block_cls.SPECIMEN())
     server = RigServer(station, specimen, bind, peer, h, key, mode == "realtime", args.stale_s)
+    peer = server.link.peer
     return server, {"bind": f"{bind[0]}:{bind[1]}", "peer": f"{peer[0]}:{peer[1]}", "h": h, "mode": mode,
                     "specimen": model}
 
