@@ -46,6 +46,7 @@ CURRENT = "damper/current_cmd"
 class HilsBridgeNode(LifecycleNodeMixin, BlockNode):
     MODELS = MODELS
     EXTRA_PARAMS = NODE_PARAMS
+    SUPERVISED = (CURRENT,)  # the watchdog's
 
     def __init__(self, name: str, **kwargs) -> None:
         BlockNode.__init__(self, name, **kwargs)

@@ -56,6 +56,15 @@ class BagWriter:
             self._conns[name] = conn
         return conn
 
+    def flush(self) -> None:
+        """Put every message written so far on disk (MCAP: close the pending chunk), so a recorder killed
+        without warning loses only what arrived after its last flush (``mrs bag-repair`` recovers the rest)."""
+        storage = getattr(self._writer, "storage", None)
+        if self._open and hasattr(storage, "close_chunk"):
+            if storage.chunk.bio.tell():
+                storage.close_chunk()
+            storage.bio.flush()
+
     def write_raw(self, topic: str, t_ns: int, data: bytes) -> None:
         """Write an already CDR-serialised message."""
         self._writer.write(self.connection(topic), int(t_ns), data)

@@ -58,6 +58,8 @@ def cmd_run(args) -> dict:
     run = run_graph(scenario, bag, storage=args.storage, log=_progress)
     result = analyze_bag(run.bag, skip_s=scenario.skip_s, plots=not args.no_plots)
     result["wall_s"] = run.wall_s
+    if scenario.mode == "realtime":
+        result["events"] = run.events
     return result
 
 
@@ -175,6 +177,12 @@ def cmd_identify_actuator(args) -> dict:
     return result
 
 
+def cmd_bag_repair(args) -> dict:
+    from mr_analysis.bag_repair import repair
+
+    return repair(args.bag, args.out).as_dict()
+
+
 def cmd_tune_fl(args) -> dict:
     from mr_bringup.tune_fl import tune
 
@@ -278,6 +286,11 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--set", action="append", metavar="NAME=VALUE",
                     help="a bridge/rig parameter, e.g. rig.transport_delay_s=0.002 (repeatable)")
     sp.add_argument("--plot", help="write Fig. 6-5 (magnitude and phase) to this PNG")
+
+    sp = verb("bag-repair", cmd_bag_repair, "rebuild a complete bag from an MCAP bag whose recorder was killed "
+              "(every flushed chunk is kept)")
+    sp.add_argument("bag", help="the damaged bag directory")
+    sp.add_argument("--out", help="repaired bag directory (default BAG.repaired; must not exist)")
 
     verb("list", cmd_list, "list the shipped scenarios")
     return p

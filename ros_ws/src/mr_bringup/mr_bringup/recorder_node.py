@@ -7,7 +7,9 @@ lockstep
 realtime
     Messages are logged at their wall-clock arrival time until the node is stopped.
 
-SIGINT or SIGTERM closes the bag cleanly: nothing already received is lost.
+SIGINT or SIGTERM closes the bag cleanly: nothing already received is lost.  The bag is also put
+on disk every ``flush_s`` (0.5 s), so a SIGKILL loses at most the last ``flush_s`` of messages:
+``mrs bag-repair BAG`` rebuilds a complete bag from what is on disk.
 
     ros2 run mr_bringup bag_recorder --ros-args -p bag:=/tmp/run1 -p topics:="['damper/force']"
 """
@@ -19,6 +21,7 @@ import time
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.task import Future
@@ -41,6 +44,7 @@ class RecorderNode(Node):
         self.h = param("h", 1e-3, "exchange step [s] (lockstep log times are k h)")
         self.steps = param("steps", 0, "lockstep: steps of the run (records steps + 1 samples per topic)")
         storage = param("storage", "mcap", "bag storage: mcap or sqlite3")
+        flush_s = param("flush_s", 0.5, "put the bag on disk this often [s]: the most a SIGKILL can lose")
         if not self.bag_path or not wanted:
             raise ValueError("recorder: parameters 'bag' (a new directory) and 'topics' (non-empty) are required")
         self.done = Future()
@@ -60,6 +64,7 @@ class RecorderNode(Node):
         self.writer.connection(topics.DIAGNOSTICS_TOPIC)
         self.create_subscription(ros_io.msg_class(topics.DIAGNOSTICS_TOPIC), topics.DIAGNOSTICS_TOPIC,
                                  self._on_diagnostics, 100, raw=True)
+        self.create_timer(flush_s, self.writer.flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(names)} topics to {self.bag_path} ({storage}, {self.mode})")
 
     def _on_msg(self, name: str, raw: bytes) -> None:

@@ -3,7 +3,11 @@
 The runner writes one params file per node, starts the executables that ``colcon build``
 installed (``install/<pkg>/lib/<pkg>/<exe>``, where ``ros2 run`` looks), waits for the plant to
 finish (or any node to fail), lets the recorder complete the bag, then stops every node with
-SIGINT (SIGKILL after a grace period).  The ROS_DOMAIN_ID comes from the environment when set,
+SIGINT (SIGKILL after a grace period).  In lockstep a node that dies fails the run (the graph
+cannot go on); in realtime it is a fault the graph must survive, as on hardware: the run goes on
+(the damper or bridge watchdog applies its fail-safe current), and the node's death and the safety
+reactions the nodes log (stale inputs, fail-safe, safe state, recovery) are reported as events.
+The ROS_DOMAIN_ID comes from the environment when set,
 otherwise a free one is claimed with a lock file; discovery stays on localhost unless
 ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise.  A failed run leaves no bag that looks good: the
 partial bag is renamed ``<bag>.failed``.
@@ -20,7 +24,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import yaml
 
@@ -34,12 +38,17 @@ class GraphError(RuntimeError):
     """The graph run failed; the message says which node and why."""
 
 
+#: Log lines of the safety reactions reported as run events (realtime).
+EVENT_MARKERS = ("stale for", "fresh again", "fail-safe", "safe state", "EMERGENCY", "recovered")
+
+
 @dataclass
 class GraphRun:
     bag: pathlib.Path
     logs: pathlib.Path
     domain_id: int
     wall_s: float
+    events: list[dict] = field(default_factory=list)  # {"t_s", "node", "event"}, t_s from the start
 
 
 def install_dir() -> pathlib.Path:
@@ -150,7 +159,7 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
             procs[name] = _spawn(exe, ["--ros-args", "-r", f"__node:={name}", "--params-file", str(pfiles[name])],
                                  logs / f"{name}.log", env)
         log(f"graph '{scenario.name}' started: {len(procs)} processes, ROS_DOMAIN_ID={domain}, logs in {logs}")
-        _wait(procs, scenario, logs)
+        events = _wait(procs, scenario, logs, t0)
     except BaseException:
         _stop(procs)
         if bag.exists():
@@ -161,7 +170,12 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
     finally:
         if lock is not None:
             lock.close()
-    return GraphRun(bag=bag, logs=logs, domain_id=domain, wall_s=time.monotonic() - t0)
+    if scenario.mode == "realtime":
+        events = sorted(events + _logged_events(logs, t0, time.time() - (time.monotonic() - t0)),
+                        key=lambda e: e["t_s"])
+        for e in events:
+            log(f"event at {e['t_s']:.3f} s: {e['node']}: {e['event']}")
+    return GraphRun(bag=bag, logs=logs, domain_id=domain, wall_s=time.monotonic() - t0, events=events)
 
 
 def _spawn(exe: pathlib.Path, args: list[str], log: pathlib.Path, env: dict) -> subprocess.Popen:
@@ -169,12 +183,22 @@ def _spawn(exe: pathlib.Path, args: list[str], log: pathlib.Path, env: dict) -> 
                             start_new_session=True)
 
 
-def _wait(procs: dict[str, subprocess.Popen], scenario: Scenario, logs: pathlib.Path) -> None:
+def _wait(procs: dict[str, subprocess.Popen], scenario: Scenario, logs: pathlib.Path, t0: float) -> list[dict]:
+    """Until the pacer finishes; lockstep: any death fails the run; realtime: deaths become events."""
     pacer = next(name for name, spec in scenario.nodes.items() if spec.role == "pacer")
     budget = 60.0 + scenario.duration * (20.0 if scenario.mode == "lockstep" else 2.0)
     deadline = time.monotonic() + budget
+    events: list[dict] = []
+    dead: set[str] = set()
     while procs[pacer].poll() is None:
-        _check_alive(procs, logs, exclude=(pacer,))
+        if scenario.mode == "lockstep":
+            _check_alive(procs, logs, exclude=(pacer,))
+        else:
+            for name, p in procs.items():
+                if name not in dead | {pacer, "recorder"} and p.poll() is not None:
+                    dead.add(name)
+                    how = f"killed by signal {-p.returncode}" if p.returncode < 0 else f"exited with {p.returncode}"
+                    events.append({"t_s": time.monotonic() - t0, "node": name, "event": f"process {how}"})
         if procs["recorder"].poll() not in (None, 0):
             raise GraphError(_failure("recorder", procs["recorder"].returncode, logs))
         if time.monotonic() > deadline:
@@ -197,8 +221,26 @@ def _wait(procs: dict[str, subprocess.Popen], scenario: Scenario, logs: pathlib.
         raise GraphError(f"the recorder did not complete the bag within 30 s; logs in {logs}") from None
     if rec.returncode != 0:
         raise GraphError(_failure("recorder", rec.returncode, logs))
-    _check_alive(procs, logs, exclude=(pacer, "recorder"))
+    _check_alive(procs, logs, exclude=(pacer, "recorder", *dead))
     _stop(procs)
+    return events
+
+
+def _logged_events(logs: pathlib.Path, t0: float, wall_t0: float) -> list[dict]:
+    """The safety reactions the nodes logged (rclpy log lines carry wall-clock stamps)."""
+    events = []
+    for path in sorted(logs.glob("*.log")):
+        for line in path.read_text(errors="replace").splitlines():
+            if not any(m in line for m in EVENT_MARKERS) or not line.startswith("["):
+                continue
+            parts = line.split("] ", 2)  # [LEVEL] [stamp] [node]: text
+            try:
+                stamp = float(parts[1].lstrip("["))
+                text = parts[2].split("]: ", 1)[1]
+            except (IndexError, ValueError):
+                continue
+            events.append({"t_s": stamp - wall_t0, "node": path.stem, "event": text.strip()})
+    return events
 
 
 def _check_alive(procs, logs, exclude=()) -> None:

@@ -143,12 +143,13 @@ def load_scenario(name_or_path: str, mode: str | None = None, duration: float | 
         doc = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
         raise ScenarioError(f"{path}: not valid YAML: {exc}") from None
-    if not isinstance(doc, dict) or "graph" not in doc:
-        raise ScenarioError(f"{path}: a scenario needs a 'graph:' section and one section per node")
     return parse_scenario(doc, path, mode, duration)
 
 
 def parse_scenario(doc: dict, path: pathlib.Path, mode=None, duration=None) -> Scenario:
+    """Validate a scenario document (the parsed YAML); any defect raises :class:`ScenarioError`."""
+    if not isinstance(doc, dict) or "graph" not in doc:
+        raise ScenarioError(f"{path}: a scenario needs a 'graph:' section and one section per node")
     graph = doc["graph"] or {}
     where = f"{path}: graph"
     if not isinstance(graph, dict):
@@ -221,8 +222,9 @@ def _node_spec(name, section, executable, graph, h, path) -> NodeSpec:
     node_specs = {s.name: s for s in kind.node_params}
     extra = {k: params.pop(k) for k in list(params) if k in node_specs}
     if "dt" in known:
-        if "dt" in params and not math.isclose(float(params["dt"]), h, rel_tol=1e-12):
-            raise ScenarioError(f"{where}.dt = {params['dt']} must equal graph.h = {h}")
+        given = params.get("dt", h)
+        if isinstance(given, bool) or not isinstance(given, (int, float)) or not math.isclose(given, h, rel_tol=1e-12):
+            raise ScenarioError(f"{where}.dt = {given!r} is invalid; allowed: graph.h = {h} (or leave it out)")
         params["dt"] = h
     if "seed" in known and "seed" in graph and "seed" not in params:
         params["seed"] = graph["seed"]

@@ -55,6 +55,8 @@ NODE_PARAMS = (
               lo=0.1, hi=3600.0, batchable=False),
     ParamSpec("lockstep.settle_s", 0.2, "wait after all peers matched before the first message", unit="s",
               lo=0.0, hi=60.0, batchable=False),
+    ParamSpec("realtime.stale_s", 0.1, "realtime: an input older than this is reported stale (its last value is "
+              "held)", unit="s", lo=1e-3, hi=60.0, batchable=False),
 )
 
 
@@ -67,6 +69,7 @@ class BlockNode(Node):
 
     MODELS: dict[str, type[Block]] = {}
     EXTRA_PARAMS: tuple[ParamSpec, ...] = ()  # node-level parameters of a subclass (read-only)
+    SUPERVISED: tuple[str, ...] = ()  # inputs a subclass supervises itself (a watchdog): no stale report
     ROLE = "element"  # "pacer" (publishes /clock, stops after `steps`), "source" (fires on /clock)
 
     def __init__(self, name: str, **kwargs) -> None:
@@ -82,6 +85,9 @@ class BlockNode(Node):
         self.steps = node_values["steps"]
         self.timeout = node_values["lockstep.timeout_s"]
         self.settle = node_values["lockstep.settle_s"]
+        self.stale_s = node_values["realtime.stale_s"]
+        self.stale_inputs: set[str] = set()
+        self.stale_events = 0
         peers = self.declare_parameter(
             "lockstep.peers", [""],
             ros_io.ParameterDescriptor(description="expected subscribers per output, 'topic=count'",
@@ -189,6 +195,8 @@ class BlockNode(Node):
     # ----------------------------------------------------------------- stepping
     def _step(self, values: dict) -> None:
         t0 = time.perf_counter()
+        if self.mode == "realtime":
+            self._check_stale(time.monotonic())
         inputs = {t: np.array([v]) for t, v in self.filter_inputs(dict(values)).items()}
         out = self.block.step(inputs, self.h)
         self.k += 1
@@ -197,6 +205,21 @@ class BlockNode(Node):
         self._last_progress = time.monotonic()
         if self.ROLE == "pacer" and ((self.steps and self.k >= self.steps) or getattr(self.block, "finished", False)):
             self._finish()
+
+    def _check_stale(self, now: float) -> None:
+        """Realtime: report an input whose publisher went quiet (dead node, cut link) and its recovery."""
+        for topic, arrived in self.arrival.items():
+            if topic in self.SUPERVISED:
+                continue
+            age = now - (arrived if arrived is not None else self._t_start)
+            if age > self.stale_s and topic not in self.stale_inputs:
+                self.stale_inputs.add(topic)
+                self.stale_events += 1
+                self.get_logger().error(f"input '{topic}' stale for {age * 1e3:.0f} ms "
+                                        f"(> {self.stale_s * 1e3:.0f} ms): holding its last value {self.last[topic]!r}")
+            elif age <= self.stale_s and topic in self.stale_inputs:
+                self.stale_inputs.discard(topic)
+                self.get_logger().warning(f"input '{topic}' fresh again: recovered")
 
     def filter_inputs(self, values: dict) -> dict:
         """Hook for nodes that supervise inputs (e.g. the damper's watchdog)."""
@@ -288,6 +311,7 @@ class BlockNode(Node):
         lat = np.array(self.latency) * 1e3 if self.latency else np.zeros(1)
         ages = {f"input_age_ms.{t}": f"{(now - a) * 1e3:.3f}" for t, a in self.arrival.items() if a is not None}
         return {"mode": self.mode, "steps": str(self.k), "rejected_inputs": str(self.rejected),
+                "stale_inputs": ",".join(sorted(self.stale_inputs)), "stale_events": str(self.stale_events),
                 "deadline_misses": str(self.deadline_misses), "step_latency_p50_ms": f"{np.median(lat):.4f}",
                 "step_latency_max_ms": f"{lat.max():.4f}", **ages}
 
@@ -298,6 +322,8 @@ class BlockNode(Node):
         """Diagnostic level and message; subclasses may report their own faults."""
         if self._error:
             return DiagnosticStatus.ERROR, self._error
+        if self.stale_inputs:
+            return DiagnosticStatus.WARN, f"stale input(s): {', '.join(sorted(self.stale_inputs))}"
         level = DiagnosticStatus.WARN if self.rejected or self.deadline_misses else DiagnosticStatus.OK
         return level, "running" if self.started else "waiting for peers"
 

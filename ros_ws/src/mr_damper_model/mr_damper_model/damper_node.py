@@ -19,6 +19,7 @@ CURRENT = "damper/current_cmd"
 class DamperNode(BlockNode):
     MODELS = MODELS
     EXTRA_PARAMS = NODE_PARAMS
+    SUPERVISED = (CURRENT,)  # the watchdog's
 
     def __init__(self, name, **kwargs):
         super().__init__(name, **kwargs)

@@ -1,0 +1,45 @@
+"""Fault: in a lockstep run a node stops answering (SIGSTOP). The run aborts within its timeout with an
+error naming the node that waited, the topic and its publisher; no half-written bag is left as a good result."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import pytest
+
+from faults_util import finish, node_pid, start_run
+from graph_util import needs_install
+
+pytestmark = [needs_install, pytest.mark.graph]
+TIMEOUT_S = 10.0  # lockstep.timeout_s, the node runtime's default
+
+
+@pytest.mark.timeout(240)
+def test_stalled_controller_aborts_the_run_naming_node_and_topic(domain, tmp_path):
+    bag = tmp_path / "bag"
+    proc = start_run(domain, "quarter_car_onoff", bag, "--duration", "60")
+    pid = node_pid(domain, "controller")
+    deadline = time.monotonic() + 90
+    while not (bag / "bag.mcap").exists() or (bag / "bag.mcap").stat().st_size < 200_000:
+        assert time.monotonic() < deadline and proc.poll() is None, "the run never got going"
+        time.sleep(0.2)
+    os.kill(pid, signal.SIGSTOP)
+    t_stop = time.monotonic()
+    try:
+        code, result, err = finish(proc)
+    finally:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    aborted_after = time.monotonic() - t_stop
+    message = err.strip().splitlines()[-1]
+    print(f"aborted {aborted_after:.1f} s after the stall (timeout {TIMEOUT_S:.0f} s):\n{message}")
+    assert code == 2 and result is None
+    assert message.startswith("error: node '")
+    assert f"did not complete within {TIMEOUT_S}" in message and "from controller" in message
+    assert "'damper/current_cmd'" in message or "'damper/force_demand'" in message
+    assert aborted_after < TIMEOUT_S + 15.0  # the timeout, plus stopping the graph (SIGKILL of the stopped node)
+    assert not bag.exists() and (tmp_path / "bag.failed").is_dir()  # nothing half-written looks good

@@ -1,0 +1,53 @@
+"""Helpers of the fault tests: start a graph run in the background, find and kill its node processes."""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+from graph_util import isolated_env
+
+
+def start_run(domain: int, scenario: str, bag: pathlib.Path, *args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "mr_bringup.cli", "run", scenario, "--bag", str(bag),
+                             "--no-plots", "--json", *args], env=isolated_env(domain), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def node_pid(domain: int, node: str, timeout: float = 60.0) -> int:
+    """The pid of the process running ``node`` in ``domain`` (waits for it to appear)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        out = subprocess.run(["pgrep", "-f", f"__node:={node} "], capture_output=True, text=True).stdout.split()
+        for pid in map(int, out):
+            try:
+                env = pathlib.Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            if f"ROS_DOMAIN_ID={domain}".encode() in env:
+                return pid
+        time.sleep(0.1)
+    raise AssertionError(f"no process for node '{node}' in domain {domain}")
+
+
+def kill(pid: int, sig: int = signal.SIGKILL) -> tuple[list[str], dict, float]:
+    """Kill ``pid``; return its command line, environment and the kill time (monotonic)."""
+    cmd = [a.decode() for a in pathlib.Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0") if a]
+    env = dict(e.decode().split("=", 1) for e in pathlib.Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+               if b"=" in e)
+    os.kill(pid, sig)
+    return cmd, env, time.monotonic()
+
+
+def finish(proc: subprocess.Popen, timeout: float = 180.0) -> tuple[int, dict | None, str]:
+    out, err = proc.communicate(timeout=timeout)
+    try:
+        result = json.loads(out) if out.strip() else None
+    except json.JSONDecodeError:
+        result = None
+    return proc.returncode, result, err
