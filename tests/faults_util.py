@@ -51,3 +51,11 @@ def finish(proc: subprocess.Popen, timeout: float = 180.0) -> tuple[int, dict | 
     except json.JSONDecodeError:
         result = None
     return proc.returncode, result, err
+
+
+def wait_recording(proc: subprocess.Popen, bag: pathlib.Path, size: int = 200_000, timeout: float = 90.0) -> None:
+    """Until the run's bag holds ``size`` bytes: the graph is up and stepping."""
+    deadline = time.monotonic() + timeout
+    while not (bag / f"{bag.name}.mcap").exists() or (bag / f"{bag.name}.mcap").stat().st_size < size:
+        assert time.monotonic() < deadline and proc.poll() is None, "the run never got going"
+        time.sleep(0.1)

@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from faults_util import finish, node_pid, start_run
+from faults_util import finish, node_pid, start_run, wait_recording
 from graph_util import needs_install
 
 pytestmark = [needs_install, pytest.mark.graph]
@@ -21,10 +21,7 @@ def test_stalled_controller_aborts_the_run_naming_node_and_topic(domain, tmp_pat
     bag = tmp_path / "bag"
     proc = start_run(domain, "quarter_car_onoff", bag, "--duration", "60")
     pid = node_pid(domain, "controller")
-    deadline = time.monotonic() + 90
-    while not (bag / "bag.mcap").exists() or (bag / "bag.mcap").stat().st_size < 200_000:
-        assert time.monotonic() < deadline and proc.poll() is None, "the run never got going"
-        time.sleep(0.2)
+    wait_recording(proc, bag)
     os.kill(pid, signal.SIGSTOP)
     t_stop = time.monotonic()
     try:
@@ -38,8 +35,8 @@ def test_stalled_controller_aborts_the_run_naming_node_and_topic(domain, tmp_pat
     message = err.strip().splitlines()[-1]
     print(f"aborted {aborted_after:.1f} s after the stall (timeout {TIMEOUT_S:.0f} s):\n{message}")
     assert code == 2 and result is None
-    assert message.startswith("error: node '")
-    assert f"did not complete within {TIMEOUT_S}" in message and "from controller" in message
-    assert "'damper/current_cmd'" in message or "'damper/force_demand'" in message
+    assert message.startswith("error: lockstep run stalled: node 'controller' (nothing on 'damper/")
+    assert "stopped answering" in message and f"did not complete within {TIMEOUT_S}" in message
+    assert "'damper/current_cmd' from controller" in message  # the damper's wait names the topic and publisher
     assert aborted_after < TIMEOUT_S + 15.0  # the timeout, plus stopping the graph (SIGKILL of the stopped node)
     assert not bag.exists() and (tmp_path / "bag.failed").is_dir()  # nothing half-written looks good

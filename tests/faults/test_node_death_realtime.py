@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from faults_util import finish, kill, node_pid, start_run
+from faults_util import finish, kill, node_pid, start_run, wait_recording
 from graph_util import needs_install
 from mr_analysis.bags import read_bag
 
@@ -27,22 +27,24 @@ def events_of(result: dict, node: str) -> list[dict]:
 def test_controller_killed_failsafe_within_watchdog_period(domain, tmp_path, scenario):
     proc = start_run(domain, scenario, tmp_path / "bag", "--mode", "realtime", "--duration", "8")
     pid = node_pid(domain, "controller")
-    time.sleep(4.0)
+    wait_recording(proc, tmp_path / "bag")
+    time.sleep(1.0)
     _, _, t_kill = kill(pid)
     code, result, err = finish(proc)
     assert code == 0, err[-3000:]
     for e in result["events"]:
         print(f"  {e['t_s']:7.3f} s  {e['node']}: {e['event']}")
-    died = events_of(result, "controller")
-    assert died and "killed by signal 9" in died[0]["event"]
-    trips = [e for e in events_of(result, "damper") if "applying fail-safe current" in e["event"]]
-    assert trips, "the damper never applied its fail-safe current"
-    age_ms = float(re.search(r"stale for ([0-9.]+) ms", trips[-1]["event"]).group(1))
-    after_kill_ms = (trips[-1]["t_s"] - died[0]["t_s"]) * 1e3
+    died = [e for e in events_of(result, "controller") if "killed by signal 9" in e["event"]]
+    assert died, result["events"]
+    # the first fail-safe after the kill (the runner sees the death within its 50 ms poll)
+    trips = [e for e in events_of(result, "damper")
+             if "applying fail-safe current" in e["event"] and e["t_s"] > died[0]["t_s"] - 0.1]
+    assert trips, "the damper never applied its fail-safe current after the kill"
+    age_ms = float(re.search(r"stale for ([0-9.]+) ms", trips[0]["event"]).group(1))
     print(f"{scenario}: fail-safe {age_ms:.1f} ms after the last command (watchdog {WATCHDOG_MS:.0f} ms); "
-          f"logged {after_kill_ms:.0f} ms after the runner saw the kill")
+          f"logged {(trips[0]['t_s'] - died[0]['t_s']) * 1e3:.0f} ms after the runner saw the kill")
     assert WATCHDOG_MS < age_ms <= WATCHDOG_MS + 10.0
-    assert trips[-1]["t_s"] > died[0]["t_s"] - 0.2  # the reaction follows the death (runner polls at 20 Hz)
+    assert not any("fresh again" in e["event"] and e["t_s"] > trips[0]["t_s"] for e in events_of(result, "damper"))
     assert read_bag(result["bag"])["plant/body_acceleration"][1].size > 1000  # the bag is complete and good
 
 
@@ -50,7 +52,8 @@ def test_controller_killed_failsafe_within_watchdog_period(domain, tmp_path, sce
 def test_damper_killed_and_restarted_plant_reports_stale_force_and_recovers(domain, tmp_path):
     proc = start_run(domain, "quarter_car_onoff", tmp_path / "bag", "--mode", "realtime", "--duration", "12")
     pid = node_pid(domain, "damper")
-    time.sleep(4.0)
+    wait_recording(proc, tmp_path / "bag")
+    time.sleep(1.0)
     cmd, env, _ = kill(pid)
     time.sleep(2.0)
     restarted = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -66,4 +69,4 @@ def test_damper_killed_and_restarted_plant_reports_stale_force_and_recovers(doma
     stale = [i for i, e in enumerate(plant) if "'damper/force' stale for" in e]
     fresh = [i for i, e in enumerate(plant) if "'damper/force' fresh again" in e]
     assert stale and fresh and fresh[-1] > stale[0], plant
-    assert "killed by signal 9" in events_of(result, "damper")[0]["event"]
+    assert any("killed by signal 9" in e["event"] for e in events_of(result, "damper"))

@@ -18,6 +18,7 @@ from __future__ import annotations
 import fcntl
 import os
 import pathlib
+import re
 import shutil
 import signal
 import subprocess
@@ -192,7 +193,10 @@ def _wait(procs: dict[str, subprocess.Popen], scenario: Scenario, logs: pathlib.
     dead: set[str] = set()
     while procs[pacer].poll() is None:
         if scenario.mode == "lockstep":
-            _check_alive(procs, logs, exclude=(pacer,))
+            try:
+                _check_alive(procs, logs, exclude=(pacer,))
+            except GraphError as exc:
+                raise GraphError(_with_stall_diagnosis(str(exc), logs)) from None
         else:
             for name, p in procs.items():
                 if name not in dead | {pacer, "recorder"} and p.poll() is not None:
@@ -205,7 +209,8 @@ def _wait(procs: dict[str, subprocess.Popen], scenario: Scenario, logs: pathlib.
             raise GraphError(f"the run did not finish within {budget:.0f} s; logs in {logs}")
         time.sleep(0.05)
     if procs[pacer].returncode != 0:
-        raise GraphError(_failure(pacer, procs[pacer].returncode, logs))
+        message = _failure(pacer, procs[pacer].returncode, logs)
+        raise GraphError(_with_stall_diagnosis(message, logs) if scenario.mode == "lockstep" else message)
     rec = procs["recorder"]
     if scenario.mode == "lockstep":
         try:  # the recorder stops itself once it holds every step; if the plant ended early, stop it
@@ -224,6 +229,33 @@ def _wait(procs: dict[str, subprocess.Popen], scenario: Scenario, logs: pathlib.
     _check_alive(procs, logs, exclude=(pacer, "recorder", *dead))
     _stop(procs)
     return events
+
+
+STALL = re.compile(r"\[(\w+)\]: step (\d+) did not complete within ([0-9.]+) s: no message on (.+)$")
+
+
+def _with_stall_diagnosis(message: str, logs: pathlib.Path) -> str:
+    """A lockstep step timed out: name the node that stopped answering, not only the ones that waited.
+
+    Every waiting node logs the topics it lacks and their publishers; the publisher that is waited
+    on but is not itself waiting is where the graph stopped.
+    """
+    time.sleep(1.0)  # the other waiting nodes time out within the same moment
+    waits = {}
+    for path in logs.glob("*.log"):
+        for line in path.read_text(errors="replace").splitlines():
+            m = STALL.search(line)
+            if m:
+                waits[m.group(1)] = (int(m.group(2)), re.findall(r"'([^']+)' from ([\w, ]+)", m.group(4)))
+    waited_on = {pub.strip(): topic for _, lacks in waits.values() for topic, pubs in lacks
+                 for pub in pubs.split(",") if pub.strip()}
+    roots = sorted(set(waited_on) - set(waits))
+    if not roots:
+        return message
+    chain = "; ".join(f"'{n}' waited at step {k} for " + ", ".join(f"'{t}' from {p}" for t, p in lacks)
+                      for n, (k, lacks) in sorted(waits.items()))
+    root = ", ".join(f"'{r}' (nothing on '{waited_on[r]}')" for r in roots)
+    return f"lockstep run stalled: node {root} stopped answering; {chain}. {message}"
 
 
 def _logged_events(logs: pathlib.Path, t0: float, wall_t0: float) -> list[dict]:

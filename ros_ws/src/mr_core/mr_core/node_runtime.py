@@ -87,6 +87,7 @@ class BlockNode(Node):
         self.settle = node_values["lockstep.settle_s"]
         self.stale_s = node_values["realtime.stale_s"]
         self.stale_inputs: set[str] = set()
+        self._live: set[str] = set()  # inputs heard from since this node started (start-up is not staleness)
         self.stale_events = 0
         peers = self.declare_parameter(
             "lockstep.peers", [""],
@@ -115,6 +116,8 @@ class BlockNode(Node):
 
         self.k = 0
         self.rejected = 0
+        self.nonfinite_outputs = 0
+        self.published: dict[str, float] = {}
         self.deadline_misses = 0
         self.latency = collections.deque(maxlen=1000)
         self.started = False
@@ -174,6 +177,8 @@ class BlockNode(Node):
             value = self.last[topic]
         self.last[topic] = value
         self.arrival[topic] = time.monotonic()
+        if self.started:
+            self._live.add(topic)
         if self.mode == "lockstep":
             self.queues[topic].append(value)
             self._fire_ready()
@@ -208,10 +213,10 @@ class BlockNode(Node):
 
     def _check_stale(self, now: float) -> None:
         """Realtime: report an input whose publisher went quiet (dead node, cut link) and its recovery."""
-        for topic, arrived in self.arrival.items():
+        for topic in self._live:
             if topic in self.SUPERVISED:
                 continue
-            age = now - (arrived if arrived is not None else self._t_start)
+            age = now - self.arrival[topic]
             if age > self.stale_s and topic not in self.stale_inputs:
                 self.stale_inputs.add(topic)
                 self.stale_events += 1
@@ -228,7 +233,15 @@ class BlockNode(Node):
     def _publish(self, out: dict) -> None:
         t = self.k * self.h if self.mode == "lockstep" else self.get_clock().now().nanoseconds * 1e-9
         for topic, pub in self.pubs.items():
-            pub.publish(ros_io.to_msg(topic, float(out[topic][0]), t, self.get_name()))
+            value = float(out[topic][0])
+            if not math.isfinite(value):  # never put a non-finite value on the wire (DESIGN 7)
+                self.nonfinite_outputs += 1
+                self.get_logger().error(f"block computed {value!r} for '{topic}' at step {self.k}: publishing the "
+                                        f"last good value {self.published.get(topic, 0.0)!r} instead",
+                                        throttle_duration_sec=1.0)
+                value = self.published.get(topic, 0.0)
+            self.published[topic] = value
+            pub.publish(ros_io.to_msg(topic, value, t, self.get_name()))
         if self.clock_pub is not None:
             self.clock_pub.publish(ClockMsg(clock=ros_io.stamp(t)))
 
@@ -312,6 +325,7 @@ class BlockNode(Node):
         ages = {f"input_age_ms.{t}": f"{(now - a) * 1e3:.3f}" for t, a in self.arrival.items() if a is not None}
         return {"mode": self.mode, "steps": str(self.k), "rejected_inputs": str(self.rejected),
                 "stale_inputs": ",".join(sorted(self.stale_inputs)), "stale_events": str(self.stale_events),
+                "nonfinite_outputs": str(self.nonfinite_outputs),
                 "deadline_misses": str(self.deadline_misses), "step_latency_p50_ms": f"{np.median(lat):.4f}",
                 "step_latency_max_ms": f"{lat.max():.4f}", **ages}
 

@@ -1,0 +1,99 @@
+"""Fault: a rogue publisher on every input topic sends NaN, +/-Inf, huge values and wrong-rate bursts
+during a realtime run. No node ever publishes a non-finite value or a current outside [0, I_max]; every
+node counts its rejects on /diagnostics."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from rclpy.executors import SingleThreadedExecutor
+
+from faults_util import finish, start_run, wait_recording
+from graph_util import needs_install
+from mr_core import ros_io, topics
+
+pytestmark = [needs_install, pytest.mark.graph]
+GARBAGE = (math.nan, math.inf, -math.inf, 1e300, -1e300, 1e12)
+INPUTS = {"plant": ("road/displacement", "road/velocity", "damper/force"),
+          "damper": ("damper/displacement", "damper/velocity", "damper/current_cmd"),
+          "controller": ("plant/body_velocity", "plant/wheel_velocity", "damper/velocity", "damper/force")}
+I_MAX = 2.0  # the controller's and the MR damper's current limit
+BURST = 0.5
+ROGUE_VALUES = {v for v in GARBAGE if not math.isnan(v)} | {BURST}
+ROGUE_TAGS = {"nan"}
+
+
+@pytest.mark.timeout(240)
+def test_rogue_publisher_on_every_input(domain, tmp_path):
+    proc = start_run(domain, "quarter_car_onoff", tmp_path / "bag", "--mode", "realtime", "--duration", "10")
+    wait_recording(proc, tmp_path / "bag")
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("rogue", context=ctx)
+    q = ros_io.qos("realtime")
+    targets = sorted({t for v in INPUTS.values() for t in v})
+    rogue = {t: node.create_publisher(ros_io.msg_class(t), t, q) for t in targets}
+    seen = {"messages": 0, "bad": []}
+    diag = {}
+
+    def watch(topic):
+        def on(msg):
+            value = ros_io.to_value(msg)
+            if isinstance(msg, WrenchStamped) and msg.header.frame_id == "rogue":
+                return
+            if topic == "damper/current_cmd":
+                if value in ROGUE_VALUES or (math.isnan(value) and "nan" in ROGUE_TAGS):
+                    return  # indistinguishable from the rogue's own Float64 messages: the node counts its own
+                seen["messages"] += 1
+                if not (math.isfinite(value) and 0.0 <= value <= I_MAX):
+                    seen["bad"].append((topic, value))
+            elif isinstance(msg, WrenchStamped):
+                seen["messages"] += 1
+                if not math.isfinite(value):
+                    seen["bad"].append((topic, value))
+        return on
+
+    for t in topics.TOPICS:
+        if not t.startswith("landing/"):
+            node.create_subscription(ros_io.msg_class(t), t, watch(t), q)
+    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS_TOPIC,
+                             lambda m: diag.update({s.name.strip("/"): {kv.key: kv.value for kv in s.values}
+                                                    for s in m.status}), 10)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    sent = 0
+    try:
+        end = time.monotonic() + 4.0
+        next_attack = time.monotonic()
+        while time.monotonic() < end:
+            if time.monotonic() >= next_attack:  # 20 attacks a second, each a burst of ~100 messages
+                next_attack += 0.05
+                for topic, pub in rogue.items():
+                    for value in GARBAGE:
+                        pub.publish(ros_io.to_msg(topic, value, 0.0, "rogue"))
+                        sent += 1
+                for _ in range(50):  # a wrong-rate burst of plausible values
+                    rogue["damper/current_cmd"].publish(ros_io.to_msg("damper/current_cmd", BURST, 0.0, "rogue"))
+                    sent += 1
+            executor.spin_once(timeout_sec=0.002)
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end:  # keep watching (and collect diagnostics) for a while after the attack
+            executor.spin_once(timeout_sec=0.01)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    code, result, err = finish(proc)
+    rejected = {n: int(diag.get(n, {}).get("rejected_inputs", 0)) for n in INPUTS}
+    nonfinite = {n: int(d.get("nonfinite_outputs", 0)) for n, d in diag.items() if "nonfinite_outputs" in d}
+    print(f"rogue sent {sent} messages; the graph published {seen['messages']} force and current messages while "
+          f"under attack, {len(seen['bad'])} bad; rejects on /diagnostics: {rejected}; non-finite outputs "
+          f"suppressed: {nonfinite}")
+    assert code == 0, err[-3000:]
+    assert seen["messages"] > 1000 and seen["bad"] == []
+    assert all(count > 0 for count in rejected.values()), rejected
+    assert set(nonfinite) >= {"road", "plant", "damper", "controller"} and not any(nonfinite.values()), nonfinite
