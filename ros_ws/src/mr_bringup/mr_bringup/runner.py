@@ -7,7 +7,9 @@ SIGINT (SIGKILL after a grace period).  In lockstep a node that dies fails the r
 cannot go on); in realtime it is a fault the graph must survive, as on hardware: the run goes on
 (the damper or bridge watchdog applies its fail-safe current), and the node's death and the safety
 reactions the nodes log (stale inputs, fail-safe, safe state, recovery) are reported as events.
-The ROS_DOMAIN_ID comes from the environment when set,
+``MRS_PREFIX_<node>`` in the environment wraps that node's command (``ip netns exec ns``, a container
+runtime), e.g. to put the controller on the far side of a network link.  The ROS_DOMAIN_ID comes from
+the environment when set,
 otherwise a free one is claimed with a lock file; discovery stays on localhost unless
 ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise.  A failed run leaves no bag that looks good: the
 partial bag is renamed ``<bag>.failed``.
@@ -19,6 +21,7 @@ import fcntl
 import os
 import pathlib
 import re
+import shlex
 import shutil
 import signal
 import subprocess
@@ -158,7 +161,7 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
                                             logs / f"{node}.{exe}.log", env)
         for name, (exe, _) in commands.items():
             procs[name] = _spawn(exe, ["--ros-args", "-r", f"__node:={name}", "--params-file", str(pfiles[name])],
-                                 logs / f"{name}.log", env)
+                                 logs / f"{name}.log", env, prefix=shlex.split(env.get(f"MRS_PREFIX_{name}", "")))
         log(f"graph '{scenario.name}' started: {len(procs)} processes, ROS_DOMAIN_ID={domain}, logs in {logs}")
         events = _wait(procs, scenario, logs, t0)
     except BaseException:
@@ -179,8 +182,9 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
     return GraphRun(bag=bag, logs=logs, domain_id=domain, wall_s=time.monotonic() - t0, events=events)
 
 
-def _spawn(exe: pathlib.Path, args: list[str], log: pathlib.Path, env: dict) -> subprocess.Popen:
-    return subprocess.Popen([str(exe), *args], stdout=open(log, "w"), stderr=subprocess.STDOUT, env=env,
+def _spawn(exe: pathlib.Path, args: list[str], log: pathlib.Path, env: dict, prefix=()) -> subprocess.Popen:
+    """Start ``exe``; ``prefix`` (from ``MRS_PREFIX_<node>``, e.g. ``ip netns exec ns``) wraps the command."""
+    return subprocess.Popen([*prefix, str(exe), *args], stdout=open(log, "w"), stderr=subprocess.STDOUT, env=env,
                             start_new_session=True)
 
 
