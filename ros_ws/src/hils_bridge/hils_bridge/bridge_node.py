@@ -142,6 +142,7 @@ class HilsBridgeNode(LifecycleNodeMixin, BlockNode):
 
     def on_exit(self) -> None:
         """Leaving the process (SIGINT, SIGTERM, end of run): rig safe, I/O closed, counters logged."""
+        super().on_exit()
         if self.block is not None:
             self.get_logger().info("I/O summary: " + ", ".join(
                 f"{k}={v}" for k, v in self.diagnostic_values().items() if k.startswith(("udp.", "clamped.", "rig_"))))

@@ -177,6 +177,12 @@ def cmd_identify_actuator(args) -> dict:
     return result
 
 
+def cmd_soak(args) -> dict:
+    from mr_bringup.soak import soak
+
+    return soak(args.minutes, args.scenario, args.bag, log=_progress)
+
+
 def cmd_bag_repair(args) -> dict:
     from mr_analysis.bag_repair import repair
 
@@ -286,6 +292,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--set", action="append", metavar="NAME=VALUE",
                     help="a bridge/rig parameter, e.g. rig.transport_delay_s=0.002 (repeatable)")
     sp.add_argument("--plot", help="write Fig. 6-5 (magnitude and phase) to this PNG")
+
+    sp = verb("soak", cmd_soak, "the realtime quarter-car graph with the recorder for N minutes: deadline misses, "
+              "worst input age, dropped messages, resident-memory growth per node")
+    sp.add_argument("--minutes", type=float, default=10.0, help="wall time [min] (default 10)")
+    sp.add_argument("--scenario", default="quarter_car_onoff", help="scenario (default quarter_car_onoff)")
+    sp.add_argument("--bag", help="output bag (default runs/soak-<time>)")
 
     sp = verb("bag-repair", cmd_bag_repair, "rebuild a complete bag from an MCAP bag whose recorder was killed "
               "(every flushed chunk is kept)")

@@ -5,7 +5,9 @@ lockstep
     ``steps`` are not written.  The recorder closes the bag and exits by itself once every topic
     has all ``steps + 1`` samples.
 realtime
-    Messages are logged at their wall-clock arrival time until the node is stopped.
+    Messages are logged at their wall-clock arrival time until the node is stopped, or, after
+    SIGUSR1 ("the run is over"), until no data message has come for ``idle_s``: the graph runner
+    uses this so the recorder works off its whole backlog before it closes the bag.
 
 SIGINT or SIGTERM closes the bag cleanly: nothing already received is lost.  The bag is also put
 on disk every ``flush_s`` (0.5 s), so a SIGKILL loses at most the last ``flush_s`` of messages:
@@ -16,6 +18,7 @@ on disk every ``flush_s`` (0.5 s), so a SIGKILL loses at most the last ``flush_s
 
 from __future__ import annotations
 
+import signal
 import sys
 import time
 
@@ -45,6 +48,10 @@ class RecorderNode(Node):
         self.steps = param("steps", 0, "lockstep: steps of the run (records steps + 1 samples per topic)")
         storage = param("storage", "mcap", "bag storage: mcap or sqlite3")
         flush_s = param("flush_s", 0.5, "put the bag on disk this often [s]: the most a SIGKILL can lose")
+        self.idle_s = param("idle_s", 0.5, "realtime: after SIGUSR1, finish once no data message came for this long "
+                            "[s] (the backlog is recorded)")
+        self.last_msg = time.monotonic()
+        self.ending = False  # set by SIGUSR1: the run is over
         if not self.bag_path or not wanted:
             raise ValueError("recorder: parameters 'bag' (a new directory) and 'topics' (non-empty) are required")
         self.done = Future()
@@ -64,7 +71,10 @@ class RecorderNode(Node):
         self.writer.connection(topics.DIAGNOSTICS_TOPIC)
         self.create_subscription(ros_io.msg_class(topics.DIAGNOSTICS_TOPIC), topics.DIAGNOSTICS_TOPIC,
                                  self._on_diagnostics, 100, raw=True)
-        self.create_timer(flush_s, self.writer.flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(flush_s, self.writer.flush, clock=wall)
+        if self.mode == "realtime":
+            self.create_timer(0.1, self._check_idle, clock=wall)
         self.get_logger().info(f"recording {len(names)} topics to {self.bag_path} ({storage}, {self.mode})")
 
     def _on_msg(self, name: str, raw: bytes) -> None:
@@ -77,9 +87,15 @@ class RecorderNode(Node):
             t_ns = int(round(k * self.h * 1e9))
         else:
             t_ns = time.time_ns()
+            self.last_msg = time.monotonic()
         self.writer.write_raw(name, t_ns, raw)
         if self.mode == "lockstep" and k == self.steps and all(c > self.steps for c in self.counts.values()):
             self.get_logger().info(f"all {self.steps + 1} samples of {len(self.counts)} topics recorded")
+            self.done.set_result(0)
+
+    def _check_idle(self) -> None:
+        if self.ending and time.monotonic() - self.last_msg > self.idle_s and not self.done.done():
+            self.get_logger().info(f"no data for {self.idle_s} s after the end of the run: backlog recorded")
             self.done.set_result(0)
 
     def _on_diagnostics(self, raw: bytes) -> None:
@@ -100,6 +116,7 @@ def main(args=None):
     code = 0
     try:
         node = RecorderNode()
+        signal.signal(signal.SIGUSR1, lambda *_: setattr(node, "ending", True))
         spin(node, node.done)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

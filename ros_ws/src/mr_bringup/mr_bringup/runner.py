@@ -117,7 +117,7 @@ def node_parameters(spec: NodeSpec, scenario: Scenario, peers: dict[str, int]) -
         "lockstep.peers": [f"{t}={peers[t]}" for t in outputs],
         **{k: _ros_value(v) for k, v in spec.params.items()},
     }
-    if spec.role == "pacer":
+    if spec.role == "pacer" or (spec.role == "source" and scenario.mode == "realtime"):
         params["steps"] = scenario.steps
     if spec.kind.lifecycle:
         params["autostart"] = True  # the runner is the lifecycle manager (as nav2's autostart)
@@ -135,8 +135,13 @@ def write_params(path: pathlib.Path, node: str, params: dict) -> pathlib.Path:
     return path
 
 
-def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=print) -> GraphRun:
-    """Run the scenario's graph and record ``bag``; raise :class:`GraphError` on failure."""
+def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=print,
+              observe=None) -> GraphRun:
+    """Run the scenario's graph and record ``bag``; raise :class:`GraphError` on failure.
+
+    ``observe(pids, elapsed_s)`` is called about once a second while the graph runs, with the pid of
+    every node process (e.g. to sample their memory).
+    """
     bag = pathlib.Path(bag)
     if bag.exists():
         raise GraphError(f"bag '{bag}' already exists; choose another --bag or remove it")
@@ -163,7 +168,7 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
             procs[name] = _spawn(exe, ["--ros-args", "-r", f"__node:={name}", "--params-file", str(pfiles[name])],
                                  logs / f"{name}.log", env, prefix=shlex.split(env.get(f"MRS_PREFIX_{name}", "")))
         log(f"graph '{scenario.name}' started: {len(procs)} processes, ROS_DOMAIN_ID={domain}, logs in {logs}")
-        events = _wait(procs, scenario, logs, t0)
+        events = _wait(procs, scenario, logs, t0, observe)
     except BaseException:
         _stop(procs)
         if bag.exists():
@@ -188,14 +193,19 @@ def _spawn(exe: pathlib.Path, args: list[str], log: pathlib.Path, env: dict, pre
                             start_new_session=True)
 
 
-def _wait(procs: dict[str, subprocess.Popen], scenario: Scenario, logs: pathlib.Path, t0: float) -> list[dict]:
+def _wait(procs: dict[str, subprocess.Popen], scenario: Scenario, logs: pathlib.Path, t0: float,
+          observe=None) -> list[dict]:
     """Until the pacer finishes; lockstep: any death fails the run; realtime: deaths become events."""
     pacer = next(name for name, spec in scenario.nodes.items() if spec.role == "pacer")
     budget = 60.0 + scenario.duration * (20.0 if scenario.mode == "lockstep" else 2.0)
     deadline = time.monotonic() + budget
     events: list[dict] = []
     dead: set[str] = set()
+    observed = t0
     while procs[pacer].poll() is None:
+        if observe is not None and time.monotonic() - observed >= 1.0:
+            observed = time.monotonic()
+            observe({n: p.pid for n, p in procs.items() if p.poll() is None}, observed - t0)
         if scenario.mode == "lockstep":
             try:
                 _check_alive(procs, logs, exclude=(pacer,))
@@ -203,7 +213,7 @@ def _wait(procs: dict[str, subprocess.Popen], scenario: Scenario, logs: pathlib.
                 raise GraphError(_with_stall_diagnosis(str(exc), logs)) from None
         else:
             for name, p in procs.items():
-                if name not in dead | {pacer, "recorder"} and p.poll() is not None:
+                if name not in dead | {pacer, "recorder"} and p.poll() not in (None, 0):  # 0: a source that ended
                     dead.add(name)
                     how = f"killed by signal {-p.returncode}" if p.returncode < 0 else f"exited with {p.returncode}"
                     events.append({"t_s": time.monotonic() - t0, "node": name, "event": f"process {how}"})
@@ -221,9 +231,12 @@ def _wait(procs: dict[str, subprocess.Popen], scenario: Scenario, logs: pathlib.
             rec.wait(timeout=5.0)
         except subprocess.TimeoutExpired:
             rec.send_signal(signal.SIGINT)
-    else:
-        time.sleep(0.3)
-        rec.send_signal(signal.SIGINT)
+    else:  # "the run is over": the recorder finishes once it has worked off its backlog
+        rec.send_signal(signal.SIGUSR1)
+        try:
+            rec.wait(timeout=20.0)
+        except subprocess.TimeoutExpired:
+            rec.send_signal(signal.SIGINT)
     try:
         rec.wait(timeout=30.0)
     except subprocess.TimeoutExpired:
@@ -281,7 +294,7 @@ def _logged_events(logs: pathlib.Path, t0: float, wall_t0: float) -> list[dict]:
 
 def _check_alive(procs, logs, exclude=()) -> None:
     for name, p in procs.items():
-        if name not in exclude and name != "recorder" and p.poll() is not None:
+        if name not in exclude and name != "recorder" and p.poll() not in (None, 0):  # 0: finished (a source)
             raise GraphError(_failure(name, p.returncode, logs))
 
 

@@ -49,8 +49,8 @@ NODE_PARAMS = (
     ParamSpec("mode", "lockstep", "clock mode (DESIGN 4)", kind="str", choices=("lockstep", "realtime"),
               batchable=False),
     ParamSpec("h", 1e-3, "exchange step", unit="s", lo=1e-6, hi=1.0, batchable=False),
-    ParamSpec("steps", 0, "number of steps the pacer runs (0: until stopped)", kind="int", lo=0, hi=10**10,
-              batchable=False),
+    ParamSpec("steps", 0, "steps the pacer runs, lockstep; realtime: runs steps * h of wall time (0: until "
+              "stopped)", kind="int", lo=0, hi=10**10, batchable=False),
     ParamSpec("lockstep.timeout_s", 10.0, "abort when a step cannot complete within this time", unit="s",
               lo=0.1, hi=3600.0, batchable=False),
     ParamSpec("lockstep.settle_s", 0.2, "wait after all peers matched before the first message", unit="s",
@@ -208,8 +208,19 @@ class BlockNode(Node):
         self._publish(out)
         self.latency.append(time.perf_counter() - t0)
         self._last_progress = time.monotonic()
-        if self.ROLE == "pacer" and ((self.steps and self.k >= self.steps) or getattr(self.block, "finished", False)):
+        if self.ROLE == "pacer" and (self._done_steps() or getattr(self.block, "finished", False)):
             self._finish()
+        elif self.ROLE == "source" and self.mode == "realtime" and self._done_steps():
+            self._finish()  # a realtime source ends with the run too, so every count is exact
+
+    def _done_steps(self) -> bool:
+        """Lockstep: ``steps`` steps taken; realtime: ``steps * h`` of wall time elapsed (a late loop takes
+        fewer steps, each missed tick counted as a deadline miss, but the run lasts what was asked)."""
+        if not self.steps:
+            return False
+        if self.mode == "lockstep":
+            return self.k >= self.steps
+        return time.monotonic() - self._t_start >= self.steps * self.h
 
     def _check_stale(self, now: float) -> None:
         """Realtime: report an input whose publisher went quiet (dead node, cut link) and its recovery."""
@@ -299,7 +310,6 @@ class BlockNode(Node):
         out = {t: np.asarray(v) for t, v in self.block.reset(self.block.params).items()}
         self._publish(out)
         if self.mode == "realtime" and self.ROLE in ("pacer", "source"):
-            self._next_tick = time.monotonic()
             self.create_timer(self.h, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info("all peers matched; running")
         self._fire_ready()
@@ -307,10 +317,11 @@ class BlockNode(Node):
     def _tick(self) -> None:
         if self.finished:
             return
-        self._next_tick += self.h
         self._step(dict(self.last))
-        if time.monotonic() > self._next_tick + self.h:
-            self.deadline_misses += 1
+        # a missed deadline is a tick of the wall-clock schedule that did not run in time: the timer does
+        # not catch up, so the ticks the loop is behind the schedule are the ones it missed
+        behind = int((time.monotonic() - self._t_start) / self.h) - self.k
+        self.deadline_misses = max(self.deadline_misses, behind)
 
     def _fail(self, reason: str) -> None:
         self._error = reason
@@ -322,7 +333,7 @@ class BlockNode(Node):
         """Key/values for ``/diagnostics``; subclasses may add their own."""
         now = time.monotonic()
         lat = np.array(self.latency) * 1e3 if self.latency else np.zeros(1)
-        ages = {f"input_age_ms.{t}": f"{(now - a) * 1e3:.3f}" for t, a in self.arrival.items() if a is not None}
+        ages = {f"input_age_ms.{t}": f"{(now - self.arrival[t]) * 1e3:.3f}" for t in sorted(self._live)}
         return {"mode": self.mode, "steps": str(self.k), "rejected_inputs": str(self.rejected),
                 "stale_inputs": ",".join(sorted(self.stale_inputs)), "stale_events": str(self.stale_events),
                 "nonfinite_outputs": str(self.nonfinite_outputs),
@@ -330,7 +341,8 @@ class BlockNode(Node):
                 "step_latency_max_ms": f"{lat.max():.4f}", **ages}
 
     def on_exit(self) -> None:
-        """Called once before the node is destroyed (interrupt, finish or failure)."""
+        """Called once before the node is destroyed (interrupt, finish or failure): logs the step count."""
+        self.get_logger().info(f"exit after {self.k} steps ({self.deadline_misses} deadline misses)")
 
     def health(self) -> tuple[int, str]:
         """Diagnostic level and message; subclasses may report their own faults."""

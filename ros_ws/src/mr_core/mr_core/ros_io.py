@@ -23,11 +23,12 @@ def msg_class(topic: str):
 
 
 def qos(mode: str) -> QoSProfile:
-    """Lockstep: reliable keep-all (DESIGN 4).  Realtime: reliable, a bounded queue."""
+    """Lockstep: reliable keep-all (DESIGN 4).  Realtime: reliable, a bounded queue of one second at 1 kHz
+    (deep enough that a subscriber's scheduling hiccup, e.g. the recorder writing a chunk, drops nothing)."""
     if mode == "lockstep":
         return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 
 
