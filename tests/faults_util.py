@@ -10,10 +10,10 @@ import subprocess
 import sys
 import time
 
-from graph_util import isolated_env
-
 
 def start_run(domain: int, scenario: str, bag: pathlib.Path, *args: str) -> subprocess.Popen:
+    from graph_util import isolated_env  # (rclpy: not needed to print the table)
+
     return subprocess.Popen([sys.executable, "-m", "mr_bringup.cli", "run", scenario, "--bag", str(bag),
                              "--no-plots", "--json", *args], env=isolated_env(domain), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
@@ -59,3 +59,29 @@ def wait_recording(proc: subprocess.Popen, bag: pathlib.Path, size: int = 200_00
     while not (bag / f"{bag.name}.mcap").exists() or (bag / f"{bag.name}.mcap").stat().st_size < size:
         assert time.monotonic() < deadline and proc.poll() is None, "the run never got going"
         time.sleep(0.1)
+
+
+RESULTS = pathlib.Path(os.environ.get("MRS_ROOT", ".")) / "runs" / "reliability.jsonl"
+
+
+def record_fault(fault: str, survived: str, data_lost: str) -> None:
+    """Append one row of the reliability table (docs/reliability.md) from a fault test's own measurements."""
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    with RESULTS.open("a") as fh:
+        fh.write(json.dumps({"fault": fault, "survived": survived, "data_lost": data_lost,
+                             "when": time.strftime("%Y-%m-%d %H:%M")}) + "\n")
+
+
+def table(path: pathlib.Path = RESULTS) -> str:
+    """The newest row per fault as a markdown table: ``python tests/faults_util.py``."""
+    rows = {}
+    for line in path.read_text().splitlines():
+        row = json.loads(line)
+        rows[row["fault"]] = row
+    out = ["| fault injected | survived | data lost | measured |", "|---|---|---|---|"]
+    out += [f"| {r['fault']} | {r['survived']} | {r['data_lost']} | {r['when']} |" for r in rows.values()]
+    return "\n".join(out)
+
+
+if __name__ == "__main__":
+    print(table())

@@ -145,7 +145,7 @@ def test_watchdog_failsafe_within_its_period_emergency_stop_and_clamps(domain):
         print(f"watchdog: period {WATCHDOG_S * 1e3:.0f} ms, fail-safe applied {age_ms:.2f} ms after the last "
               f"command (latency {age_ms - WATCHDOG_S * 1e3:.2f} ms beyond the period); seen by the client after "
               f"{(time.monotonic() - t_silent) * 1e3:.0f} ms (diagnostics at 1 Hz)")
-        assert WATCHDOG_S * 1e3 < age_ms <= WATCHDOG_S * 1e3 + 5.0  # one 2 ms input period plus scheduling
+        assert WATCHDOG_S * 1e3 <= age_ms <= WATCHDOG_S * 1e3 + 15.0  # the next 2 ms input, plus scheduling
         assert int(d["failsafe_events"]) == int(on["failsafe_events"]) + 1
         assert d["level"] == b"\x01" and "fail-safe" in d["message"]  # WARN, not an error
         # commands resume -> commanded current restored

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
+from faults_util import record_fault
 from graph_util import mrs_json, needs_install
 from hils_bridge.backends import UdpBackend
 from hils_bridge.chain import HilsBridge
@@ -142,4 +143,7 @@ def test_udp_packet_loss_and_corruption_detected_counted_survived():
     assert '"rejected_crc": 1' in target_log
     answered = int(target_log.split('"retransmits_answered": ')[1].split(",")[0])
     assert answered >= 2  # the lost and the corrupted answer, resent from the cache
+    record_fault("UDP to the rig: a dropped demand, a dropped and a corrupted answer, a corrupted demand, a duplicate, "
+                 "a foreign datagram", f"detected and counted ({timeouts} timeouts, 1 CRC reject, 1 foreign); forces "
+                 "bit-identical to the in-process rig", "none")
     assert '"steps": 300' in target_log  # a retransmitted demand is answered from the cache, never stepped twice

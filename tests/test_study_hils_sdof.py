@@ -62,14 +62,15 @@ def test_ranking_and_optimum_gains_stay(study):
 @pytest.mark.timeout(300)
 def test_identify_actuator_recovers_the_configured_delay(domain):
     for sets in ([], ["--set", "rig.transport_delay_s=0.002"]):
-        r = mrs_json(["identify-actuator", "--duration", "20", *sets], domain)
+        r = mrs_json(["identify-actuator", "--duration", "12", *sets], domain)
         print(f"{' '.join(sets) or 'default rig'}: identified {r['delay_ms']:.3f} ms, configured "
               f"{r['configured_delay_ms']:.3f} ms, bandwidth {r['bandwidth_hz']:.1f} Hz")
         assert abs(r["delay_ms"] - r["configured_delay_ms"]) < 0.5
         assert r["delay_ms"] == pytest.approx(r["model_delay_ms"], abs=0.05)
         assert r["bandwidth_hz"] == pytest.approx(40.0, abs=2.0)
         assert {"f_hz", "magnitude", "phase_deg", "delay_ms", "coherence"} <= set(r["points"][0])
-    assert 5.5 < mrs_json(["identify-actuator", "--duration", "20"], domain)["delay_ms"] < 7.0  # "about 6 ms"
+        if not sets:
+            assert 5.5 < r["delay_ms"] < 7.0  # "approximately 6 ms" (Sec. 6.3.1)
 
 
 @needs_install

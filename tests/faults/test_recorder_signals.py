@@ -14,6 +14,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import Float64
 
+from faults_util import record_fault
 from graph_util import isolated_env, mrs_json, needs_install
 from mr_analysis.bags import read_bag
 from mr_core import ros_io
@@ -68,6 +69,7 @@ def test_sigint_sigterm_close_a_complete_bag(domain, tmp_path, sig):
     print(f"{signal.Signals(sig).name}: published {n}, recorded {values.size}; {log.strip().splitlines()[-1]}")
     np.testing.assert_array_equal(values, np.arange(n))  # every message, none lost, in order
     assert f"bag closed: {n} messages" in log
+    record_fault(f"{signal.Signals(sig).name} to the recorder", "bag closed cleanly", f"none ({n} of {n} messages)")
 
 
 @pytest.mark.timeout(120)
@@ -85,3 +87,5 @@ def test_sigkill_bag_repaired_with_bounded_loss(domain, tmp_path):
     np.testing.assert_array_equal(values, np.arange(values.size))  # a complete prefix, no gaps
     assert lost_s <= FLUSH_S + 0.2 + 0.1  # the flush period, the 0.2 s before the kill, scheduling
     assert values.size > 0.5 * n
+    record_fault("SIGKILL of the recorder", "mrs bag-repair rebuilt the bag", f"the last {lost_s * 1e3:.0f} ms before "
+                 f"the kill (bound: flush_s = {FLUSH_S} s)")

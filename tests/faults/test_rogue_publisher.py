@@ -13,7 +13,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rclpy.executors import SingleThreadedExecutor
 
-from faults_util import finish, start_run, wait_recording
+from faults_util import finish, record_fault, start_run, wait_recording
 from graph_util import needs_install
 from mr_core import ros_io, topics
 
@@ -30,7 +30,7 @@ ROGUE_TAGS = {"nan"}
 
 @pytest.mark.timeout(240)
 def test_rogue_publisher_on_every_input(domain, tmp_path):
-    proc = start_run(domain, "quarter_car_onoff", tmp_path / "bag", "--mode", "realtime", "--duration", "10")
+    proc = start_run(domain, "quarter_car_onoff", tmp_path / "bag", "--mode", "realtime", "--duration", "7")
     wait_recording(proc, tmp_path / "bag")
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
@@ -97,3 +97,6 @@ def test_rogue_publisher_on_every_input(domain, tmp_path):
     assert seen["messages"] > 1000 and seen["bad"] == []
     assert all(count > 0 for count in rejected.values()), rejected
     assert set(nonfinite) >= {"road", "plant", "damper", "controller"} and not any(nonfinite.values()), nonfinite
+    record_fault("rogue publisher on every input: NaN, +/-Inf, 1e300, 1e12, 50-message bursts",
+                 f"{sent} rogue messages, 0 non-finite or out-of-limit outputs; rejects counted {rejected}",
+                 "none (rejected inputs replaced by the last good value)")
