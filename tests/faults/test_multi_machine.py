@@ -114,8 +114,8 @@ def test_link_cut_in_realtime_engages_failsafe(domain, tmp_path, across):
     age_ms = float(re.search(r"stale for ([0-9.]+) ms", late[-1]["event"]).group(1))
     print(f"link cut {time.monotonic() - t_cut:.1f} s before the end; fail-safe {age_ms:.1f} ms after the last command")
     assert 50.0 <= age_ms <= 75.0  # detection at the next step; a loaded 2-core machine
-    damper = [e for e in result["events"] if e["node"] == "damper"]
-    assert damper[-1] is late[-1]  # engaged, and held to the end of the run: the link stayed down
+    watchdog = [e for e in result["events"] if e["node"] == "damper" and "'damper/current_cmd'" in e["event"]]
+    assert watchdog[-1] is late[-1]  # engaged, and held to the end of the run: the link stayed down
     record_fault("network link to the controller cut mid-run, realtime", f"damper fail-safe {age_ms:.1f} ms after the "
                  "last command, held to the end; reported as events", "none on the plant's side of the link")
     assert any(e["node"] == "controller" and "stale" in e["event"] for e in result["events"])

@@ -37,9 +37,9 @@ def test_controller_killed_failsafe_within_watchdog_period(domain, tmp_path, sce
     died = [e for e in events_of(result, "controller") if "killed by signal 9" in e["event"]]
     assert died, result["events"]
     # the fail-safe that engaged for good: the damper's last event (no command came again after the kill)
-    damper = events_of(result, "damper")
-    trips = [e for e in damper if "applying fail-safe current" in e["event"]]
-    assert trips and damper[-1] is trips[-1], damper
+    watchdog = [e for e in events_of(result, "damper") if "'damper/current_cmd'" in e["event"]]
+    trips = [e for e in watchdog if "applying fail-safe current" in e["event"]]
+    assert trips and watchdog[-1] is trips[-1], watchdog
     assert trips[-1]["t_s"] > died[0]["t_s"] - 0.2  # the runner polls for deaths every 50 ms
     age_ms = float(re.search(r"stale for ([0-9.]+) ms", trips[-1]["event"]).group(1))
     print(f"{scenario}: fail-safe {age_ms:.1f} ms after the last command (watchdog {WATCHDOG_MS:.0f} ms)")

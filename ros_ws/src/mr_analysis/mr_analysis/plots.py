@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import pathlib
 
-import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -63,6 +62,10 @@ def spectra(runs: dict[str, dict], h: float, path: pathlib.Path, skip_s: float =
 
 
 def series_step(data: dict) -> float:
-    """The exchange step of a run read from a bag (median spacing of the body acceleration)."""
+    """The exchange step of a run read from a bag: the mean spacing of the body acceleration.
+
+    (Not the median: realtime log times are the recorder's, and a recorder working off a backlog logs
+    bursts of messages microseconds apart.)
+    """
     t = data["plant/body_acceleration"][0]
-    return float(np.median(np.diff(t)))
+    return float((t[-1] - t[0]) / max(len(t) - 1, 1))

@@ -27,7 +27,8 @@ from mr_bringup.runner import run_graph
 from mr_bringup.scenario import load_scenario
 from mr_core import topics
 
-EXIT = re.compile(r"exit after (\d+) steps \((\d+) deadline misses\)")
+EXIT = re.compile(r"exit after (\d+) steps \((\d+) deadline misses\); step latency p50 ([0-9.]+) "
+                  r"p99 ([0-9.]+) max ([0-9.]+) ms")
 
 
 def _rss_kb(pid: int) -> int | None:
@@ -61,12 +62,12 @@ def soak(minutes: float, scenario_name: str = "quarter_car_onoff", bag: pathlib.
     for path in run.logs.glob("*.log"):
         m = EXIT.search(path.read_text(errors="replace"))
         if m:
-            exits[path.stem] = (int(m.group(1)), int(m.group(2)))
+            exits[path.stem] = (int(m.group(1)), int(m.group(2)), *map(float, m.groups()[2:]))
     publisher = {topics.absolute(t): name for name, spec in scenario.nodes.items() for t in spec.block_cls.OUTPUTS}
     expected = {t: exits[n][0] + 1 for t, n in publisher.items() if n in exits}  # one per step + the initial token
     dropped = {t: max(0, n - counts.get(t, 0)) for t, n in expected.items()}
     pacer = next(name for name, spec in scenario.nodes.items() if spec.role == "pacer")
-    steps, misses = exits.get(pacer, (0, 0))
+    steps, misses, *latency = exits.get(pacer, (0, 0, 0.0, 0.0, 0.0))
     ages = [float(v) for node in diags.values() for d in node[len(node) // 5:]  # after the start-up fifth
             for k, v in d.items() if k.startswith("input_age_ms.")]
     growth = {}
@@ -76,7 +77,9 @@ def soak(minutes: float, scenario_name: str = "quarter_car_onoff", bag: pathlib.
             growth[name] = 100.0 * (s[-1][1] - start) / start
     return {"deadline_miss_rate": misses / max(steps + misses, 1), "worst_input_age_ms": max(ages, default=0.0),
             "dropped": int(sum(dropped.values())), "rss_growth_pct": growth, "steps": steps,
-            "deadline_misses": misses, "wall_s": run.wall_s, "recorded_per_topic": {t: counts.get(t, 0)
+            "deadline_misses": misses, "wall_s": run.wall_s,
+            "plant_step_latency_ms": dict(zip(("p50", "p99", "max"), latency)),
+            "recorded": int(sum(counts.values())), "recorded_per_topic": {t: counts.get(t, 0)
                                                                                  for t in expected},
             "dropped_per_topic": {t: n for t, n in dropped.items() if n}, "bag": str(run.bag), "events": run.events,
             "per_node": {n: {"steps": exits.get(n, (None,))[0], **{k: d[-1].get(k) for k in (

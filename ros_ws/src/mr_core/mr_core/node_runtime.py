@@ -23,6 +23,7 @@ last good value is used in their place (DESIGN 7).
 from __future__ import annotations
 
 import collections
+import itertools
 import math
 import os
 import sys
@@ -119,7 +120,7 @@ class BlockNode(Node):
         self.nonfinite_outputs = 0
         self.published: dict[str, float] = {}
         self.deadline_misses = 0
-        self.latency = collections.deque(maxlen=1000)
+        self.latency = collections.deque(maxlen=200_000)  # step latencies [s] of the run (the last 200 000)
         self.started = False
         self._matched_at = None
         self._last_progress = time.monotonic()
@@ -295,6 +296,8 @@ class BlockNode(Node):
             if now - self._matched_at >= self.settle:
                 self._start()
             return
+        if self.mode == "realtime":
+            self._check_stale(now)  # also for an element whose every input has gone quiet (it does not step)
         if self.mode == "lockstep" and now - self._last_progress > self.timeout:
             waiting = [t for t, q in self.queues.items() if not q]
             pending = any(self.queues.values()) or self.ROLE == "pacer"
@@ -332,7 +335,8 @@ class BlockNode(Node):
     def diagnostic_values(self) -> dict:
         """Key/values for ``/diagnostics``; subclasses may add their own."""
         now = time.monotonic()
-        lat = np.array(self.latency) * 1e3 if self.latency else np.zeros(1)
+        recent = list(itertools.islice(reversed(self.latency), 1000))  # the last second at 1 kHz
+        lat = np.array(recent) * 1e3 if recent else np.zeros(1)
         ages = {f"input_age_ms.{t}": f"{(now - self.arrival[t]) * 1e3:.3f}" for t in sorted(self._live)}
         return {"mode": self.mode, "steps": str(self.k), "rejected_inputs": str(self.rejected),
                 "stale_inputs": ",".join(sorted(self.stale_inputs)), "stale_events": str(self.stale_events),
@@ -342,7 +346,10 @@ class BlockNode(Node):
 
     def on_exit(self) -> None:
         """Called once before the node is destroyed (interrupt, finish or failure): logs the step count."""
-        self.get_logger().info(f"exit after {self.k} steps ({self.deadline_misses} deadline misses)")
+        lat = np.array(self.latency) * 1e3 if self.latency else np.zeros(1)
+        self.get_logger().info(f"exit after {self.k} steps ({self.deadline_misses} deadline misses); step latency "
+                               f"p50 {np.percentile(lat, 50):.4f} p99 {np.percentile(lat, 99):.4f} "
+                               f"max {lat.max():.4f} ms")
 
     def health(self) -> tuple[int, str]:
         """Diagnostic level and message; subclasses may report their own faults."""

@@ -1,0 +1,74 @@
+"""Offline engine benchmarks: one configuration against real time, and a 1000-configuration sweep.
+
+* ``realtime_factor_single``: simulated seconds per wall second of one quarter car with the dynamic
+  MR damper under on/off skyhook on the 60 s motorway (``quarter_car_onoff``);
+* ``sweep_1000_wall_s``: the same 60 s run for 1000 configurations as one vectorised batch (on/off
+  I_max over 0-0.5 A), with ``sweep_config_s_per_s`` and the sweep's peak resident memory
+  (``sweep_peak_rss_mb``, measured in a fresh process), and that memory at a tenth of the batch and
+  a sixth of the duration, to show it scales with the batch, not the duration (metrics are streamed).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from bench_common import report
+
+DURATION = 60.0
+
+
+def _sweep(n: int, duration: float) -> dict:
+    """Run the sweep in this process; the figures as a dict (used by the child process)."""
+    import resource
+
+    from mr_bringup.engine import simulate
+    from mr_bringup.scenario import load_scenario
+
+    scenario = load_scenario("quarter_car_onoff", duration=duration)
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    t0 = time.perf_counter()
+    res = simulate(scenario, batch={"controller": {"I_max": np.linspace(0.0, 0.5, n)}}, keep=None)
+    wall = time.perf_counter() - t0
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return {"wall_s": wall, "peak_rss_mb": peak / 1024, "import_rss_mb": before / 1024,
+            "rms_body_acc_mean": float(np.mean(res.metrics["rms_body_acc"]))}
+
+
+def _child(n: int, duration: float) -> dict:
+    out = subprocess.run([sys.executable, __file__, "--child", str(n), str(duration)], capture_output=True,
+                         text=True, check=True)
+    return json.loads(out.stdout)
+
+
+def run(results: dict) -> None:
+    from mr_bringup.engine import simulate
+    from mr_bringup.scenario import load_scenario
+
+    print("offline engine", file=sys.stderr)
+    scenario = load_scenario("quarter_car_onoff", duration=DURATION)
+    t0 = time.perf_counter()
+    simulate(scenario, keep=None)
+    wall = time.perf_counter() - t0
+    report(results, "realtime_factor_single", DURATION / wall,
+           f"one configuration: {DURATION:.0f} s simulated in {wall:.2f} s = {DURATION / wall:.1f}x real time")
+    sweep = _child(1000, DURATION)
+    report(results, "sweep_1000_wall_s", sweep["wall_s"], f"1000 configurations x {DURATION:.0f} s: "
+           f"{sweep['wall_s']:.1f} s wall, {1000 * DURATION / sweep['wall_s']:.0f} configuration-seconds per second")
+    results["sweep_config_s_per_s"] = 1000 * DURATION / sweep["wall_s"]
+    report(results, "sweep_peak_rss_mb", sweep["peak_rss_mb"], f"peak resident memory {sweep['peak_rss_mb']:.0f} MB "
+           f"(the process after imports: {sweep['import_rss_mb']:.0f} MB)")
+    small, short = _child(100, DURATION), _child(1000, DURATION / 6)
+    results["sweep_rss_scaling_mb"] = {"1000x60s": sweep["peak_rss_mb"], "100x60s": small["peak_rss_mb"],
+                                       "1000x10s": short["peak_rss_mb"]}
+    report(results, "sweep_rss_1000x10s_mb", short["peak_rss_mb"], f"memory: 100 x 60 s {small['peak_rss_mb']:.0f} MB, "
+           f"1000 x 10 s {short['peak_rss_mb']:.0f} MB, 1000 x 60 s {sweep['peak_rss_mb']:.0f} MB "
+           "(scales with the batch, not the duration)")
+
+
+if __name__ == "__main__" and sys.argv[1:2] == ["--child"]:
+    print(json.dumps(_sweep(int(sys.argv[2]), float(sys.argv[3]))))
