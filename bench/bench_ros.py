@@ -34,8 +34,11 @@ pub = node.create_publisher(Float64, "pong", 10)
 node.create_subscription(Float64, "ping", lambda m: pub.publish(m), 10)
 ex = EventsExecutor(); ex.add_node(node)
 print("ready", flush=True)
-while rclpy.ok():
-    ex.spin_once(timeout_sec=0.5)
+try:
+    while rclpy.ok():
+        ex.spin_once(timeout_sec=0.5)
+except Exception:  # SIGTERM from the benchmark: done
+    pass
 """
 STAMP = re.compile(r"^\[\w+\] \[([0-9.]+)\]")
 
