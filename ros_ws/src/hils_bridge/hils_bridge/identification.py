@@ -29,6 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
+from mr_analysis import transfer
+
 __all__ = [
     "COHERENCE_THRESHOLD",
     "FrequencyResponse",
@@ -243,9 +245,9 @@ def frequency_response(demand: np.ndarray, response: np.ndarray, h: float, band_
 
         H1(f) = Pxy(f) / Pxx(f)
 
-    with x = demand, y = response, ``Pxy`` the Welch cross-spectral density (``scipy.signal.csd``) and ``Pxx`` the
-    Welch auto-spectral density (``scipy.signal.welch``), Hann window, 50 % overlap. The magnitude-squared coherence
-    ``gamma^2 = |Pxy|^2 / (Pxx Pyy)`` comes from ``scipy.signal.coherence`` with the same segmentation. Bins with
+    with x = demand, y = response and ``Pxy``, ``Pxx`` the Welch (cross-)spectral densities of
+    :func:`mr_analysis.transfer.frequency_response` (Hann window, 50 % overlap, which also gives the magnitude-squared
+    coherence ``gamma^2 = |Pxy|^2 / (Pxx Pyy)``). Bins with
     ``0 < f <= fmax_hz`` are kept and the phase is unwrapped from the lowest frequency upwards. The delay (thesis
     Sec. 6.3.1) is the coherence-weighted mean
 
@@ -286,23 +288,17 @@ def frequency_response(demand: np.ndarray, response: np.ndarray, h: float, band_
     if fmax_hz <= 0.0:
         raise ValueError(f"fmax_hz must be positive, got {fmax_hz!r}")
 
-    fs = 1.0 / h
     if nperseg is None:
         nperseg = _default_nperseg(x.size, h)
     nperseg = int(nperseg)
     if not 8 <= nperseg <= x.size:
         raise ValueError(f"nperseg={nperseg} must lie in [8, {x.size}]")
-    kw = {"fs": fs, "window": "hann", "nperseg": nperseg, "noverlap": nperseg // 2}
+    est = transfer.frequency_response(x, y, h, segment_s=nperseg * h)
 
-    f, pxx = signal.welch(x, **kw)
-    _, pxy = signal.csd(x, y, **kw)
-    _, coh = signal.coherence(x, y, **kw)
-
-    keep = (f > 0.0) & (f <= fmax_hz)
-    f, pxx, pxy, coh = f[keep], pxx[keep], pxy[keep], coh[keep]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        H = np.where(pxx > 0.0, pxy / pxx, 0.0)
-        coh = np.nan_to_num(coh, nan=0.0)
+    keep = (est.f > 0.0) & (est.f <= fmax_hz)
+    f, H, coh = est.f[keep], est.h1[keep], est.coherence[keep]
+    H = np.where(np.isfinite(H), H, 0.0)
+    coh = np.nan_to_num(coh, nan=0.0)
 
     phase = _unwrapped_phase_deg(H)
     delay = _weighted_delay_ms(f, phase, coh, band)

@@ -34,33 +34,44 @@ def metrics_from_series(series: dict[str, np.ndarray], h: float, skip_s: float) 
 
 
 class StreamingMetrics:
-    """The same metrics accumulated one step at a time (memory independent of duration)."""
+    """The same metrics accumulated one step at a time (memory independent of duration).
+
+    ``sq`` and ``peak`` hold, per signal (row, in ``keys`` order) and batch element, the running
+    sum of squares and peak magnitude; a compiled loop may accumulate into them directly and then
+    call :meth:`absorb`.
+    """
 
     def __init__(self, h: float, skip_s: float, n: int, topics=None) -> None:
         self.start = int(round(skip_s / h))
         self.k = 0
         self.count = 0
         self.signals = {k: t for k, t in SIGNALS.items() if topics is None or t in topics}
-        self.sq = {key: np.zeros(n) for key in self.signals}
-        self.peak = {key: np.zeros(n) for key in self.signals}
+        self.keys = list(self.signals)
+        self.sq = np.zeros((len(self.keys), n))
+        self.peak = np.zeros((len(self.keys), n))
 
     def update(self, values: dict[str, np.ndarray]) -> None:
         """Feed the sample of step k (k = 0, 1, ...)."""
         if self.k >= self.start:
             self.count += 1
-            for key, topic in self.signals.items():
+            for j, topic in enumerate(self.signals.values()):
                 x = values[topic]
-                self.sq[key] += x * x
-                np.maximum(self.peak[key], np.abs(x), out=self.peak[key])
+                self.sq[j] += x * x
+                np.maximum(self.peak[j], np.abs(x), out=self.peak[j])
         self.k += 1
+
+    def absorb(self, samples: int) -> None:
+        """Account for ``samples`` further samples accumulated into ``sq``/``peak`` by someone else."""
+        self.count += max(0, self.k + samples - max(self.k, self.start))
+        self.k += samples
 
     def result(self) -> dict:
         if self.count == 0:
             raise ValueError("no samples after the skip time")
         out = {}
-        for key in self.signals:
-            out[f"rms_{key}"] = _scalar(np.sqrt(self.sq[key] / self.count))
-            out[f"peak_{key}"] = _scalar(self.peak[key])
+        for j, key in enumerate(self.keys):
+            out[f"rms_{key}"] = _scalar(np.sqrt(self.sq[j] / self.count))
+            out[f"peak_{key}"] = _scalar(self.peak[j])
         return out
 
 

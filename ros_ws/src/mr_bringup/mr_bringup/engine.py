@@ -6,6 +6,11 @@ the scenario's duration or when the plant block reports ``finished`` (e.g. tyre 
 vectorised: ``simulate(..., batch={"controller": {"I_max": np.linspace(0, 1, 1000)}})`` runs a
 thousand configurations as one batch.  Histories are kept only for the topics asked for
 (``keep``); metrics are streamed, so memory scales with the batch, not the duration.
+
+When every block has a compiled kernel (:mod:`mr_core.kernels`, numba) the same loop runs
+compiled (:mod:`mr_bringup.compiled_loop`), tens of times faster at small batches; ``backend =
+"numpy"`` forces the Python loop (it is also used with ``observe`` and for blocks without
+kernels).  Both give the same numbers to rounding (tests/test_kernels.py).
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mr_analysis.metrics import StreamingMetrics
+from mr_bringup import compiled_loop
 from mr_bringup.scenario import Scenario
 from mr_core import topics
 from mr_core.block import Block, ParameterError, batch_size
@@ -27,6 +33,7 @@ class SimResult:
     h: float
     metrics: dict
     series: dict[str, np.ndarray] = field(default_factory=dict)
+    backend: str = "numpy"  # the loop that ran: "compiled" (numba kernels) or "numpy"
 
     def frames(self, scenario: Scenario) -> dict[str, str]:
         """frame_id of each stamped topic: the node that publishes it."""
@@ -57,21 +64,43 @@ def build_blocks(scenario: Scenario, batch: dict | None = None) -> tuple[dict[st
 
 def simulate(scenario: Scenario, batch: dict | None = None, keep: Iterable[str] | None = "all",
              progress: Callable[[int, int], None] | None = None,
-             observe: Callable[[int, dict], None] | None = None) -> SimResult:
+             observe: Callable[[int, dict], None] | None = None, backend: str = "auto") -> SimResult:
     """Run the scenario offline.
 
     ``keep``: "all", None or a list of topics to keep histories of; ``observe(k, bus)`` is called
     with the messages of every step k (for streamed statistics); ``progress(k, steps)`` about
-    a hundred times per run.
+    a hundred times per run; ``backend``: "auto" (compiled where possible) or "numpy".
     """
+    if backend not in ("auto", "numpy"):
+        raise ValueError(f"backend = {backend!r} is invalid; allowed: 'auto' or 'numpy'")
     blocks, bus, n = build_blocks(scenario, batch)
     steps, h = scenario.steps, scenario.h
     names = list(bus) if keep == "all" else list(keep or ())
-    series = {t: np.empty((steps + 1, n)) for t in names}
+    unknown = sorted(set(names) - set(bus))
+    if unknown:
+        raise ValueError(f"keep: unknown topic(s) {', '.join(unknown)}; the graph's topics: {', '.join(bus)}")
     metrics = StreamingMetrics(h, scenario.skip_s, n, topics=bus)
+    pacer = next(blocks[name] for name, spec in scenario.nodes.items() if spec.role == "pacer")
+    kernels = None
+    if backend == "auto" and observe is None and not hasattr(pacer, "finished"):
+        kernels = compiled_loop.kernels_of(blocks, h)
+    if kernels is not None:
+        series = compiled_loop.run(blocks, kernels, bus, n, steps, h, metrics, names, progress)
+    else:
+        steps, series = _python_loop(blocks, bus, n, steps, h, metrics, names, pacer, progress, observe)
+    if keep == "all":
+        series[topics.CLOCK_TOPIC] = np.arange(steps + 1) * h
+    if n == 1:
+        series = {t: v.reshape(-1) for t, v in series.items()}
+    return SimResult(steps=steps, h=h, metrics=metrics.result(), series=series,
+                     backend="numpy" if kernels is None else "compiled")
+
+
+def _python_loop(blocks, bus, n, steps, h, metrics, names, pacer, progress, observe):
+    """The numpy loop of :func:`simulate`: returns the steps taken and the histories of ``names``."""
+    series = {t: np.empty((steps + 1, n)) for t in names}
     wiring = [(b, b.INPUTS) for b in blocks.values()]
     every = max(1, steps // 100)
-    pacer = next(blocks[name] for name, spec in scenario.nodes.items() if spec.role == "pacer")
     for k in range(steps + 1):
         for t in names:
             series[t][k] = bus[t]
@@ -88,8 +117,4 @@ def simulate(scenario: Scenario, batch: dict | None = None, keep: Iterable[str] 
         bus = {t: np.broadcast_to(v, (n,)) for t, v in new.items()}
         if progress and (k + 1) % every == 0:
             progress(k + 1, steps)
-    if keep == "all":
-        series[topics.CLOCK_TOPIC] = np.arange(steps + 1) * h
-    if n == 1:
-        series = {t: v.reshape(-1) for t, v in series.items()}
-    return SimResult(steps=steps, h=h, metrics=metrics.result(), series=series)
+    return steps, series

@@ -28,6 +28,7 @@ import numpy as np
 
 from mr_controllers import laws
 from mr_controllers.delay_line import DelayLine, delay_samples
+from mr_core import kernels
 from mr_core.block import Block, ParamSpec, column
 
 FORCE_GENERATOR = ("linearised", "linearised_skyhook", "linearised_modified_skyhook")
@@ -88,6 +89,16 @@ class Controller(Block):
         out = self._law({**inputs, **{t: line(inputs[t]) for t, line in sensed.items()}})
         return {**out, **{t: line(out[t]) for t, line in commanded.items()}}
 
+    def kernel(self, h: float) -> kernels.Kernel | None:
+        """The compiled law (:func:`_law_kernel`); none with virtual-sensor delays (a HILS setting)."""
+        p = self.params
+        if not kernels.ENABLED or p["sensor_delay_s"] or p["command_delay_s"]:
+            return None
+        code = STRATEGIES.index(self._strategy)
+        alpha = p["alpha"] if code in _ALPHA_CODES else 0.0
+        gains = tuple(column(v, self.n) for v in (alpha, p["I_max"], p["I_ol"], p["D"], p["G"], p["B"]))
+        return kernels.Kernel(_law_kernel, (np.array([code]), *gains))
+
     def _law(self, inputs):
         p = self.params
         strategy = self._strategy
@@ -118,3 +129,39 @@ class Controller(Block):
 
 def _col(x, n: int) -> np.ndarray:
     return np.broadcast_to(np.asarray(x, dtype=float), (n,))
+
+
+#: Strategy codes of the compiled law (indices into STRATEGIES) that honour ``alpha``.
+_ALPHA_CODES = tuple(i for i, s in enumerate(STRATEGIES) if s.endswith("modified_skyhook") or s == "onoff_skyhook")
+_OPEN_LOOP, _ONOFF, _LINEARISED = (STRATEGIES.index(s) for s in ("open_loop", "onoff_skyhook", "linearised"))
+_FG = tuple(STRATEGIES.index(s) for s in FORCE_GENERATOR)
+_FA = tuple(STRATEGIES.index(s) for s in FULLY_ACTIVE)
+_IS = tuple(STRATEGIES.index(s) for s in IDEAL_SEMIACTIVE)
+
+
+@kernels.kernel
+def _law_kernel(state, inputs, outputs, h):
+    """:meth:`Controller._law` per batch element (compiled by numba); the equations are in ``laws``."""
+    code_, alpha, i_max, i_ol, gain_d, gain_g, gain_b = state
+    code = code_[0]
+    v_c, _, v_rel, force = inputs
+    current, demand = outputs
+    for i in range(v_c.size):
+        s = v_rel[i] if code == _LINEARISED else alpha[i] * v_rel[i] + (1.0 - alpha[i]) * v_c[i]
+        cur, f_d = 0.0, 0.0
+        if code == _ONOFF:
+            cur = i_max[i] if s * v_rel[i] > 0.0 else 0.0
+        elif code in _FG:
+            f_d = gain_d[i] * s
+            mag = abs(f_d)
+            if f_d * v_rel[i] > 0.0:
+                cur = min(max(gain_g[i] * (mag + gain_b[i] * (mag - abs(force[i]))), 0.0), i_max[i])
+        elif code in _FA:
+            f_d = gain_d[i] * s
+        elif code in _IS:
+            f_d = gain_d[i] * s
+            f_d = f_d if f_d * v_rel[i] > 0.0 else 0.0
+        elif code == _OPEN_LOOP:
+            cur = i_ol[i]
+        current[i] = cur
+        demand[i] = f_d

@@ -177,3 +177,8 @@ class Block:
 
     def step(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
         raise NotImplementedError
+
+    def kernel(self, h: float):
+        """The compiled twin of :meth:`step` for the step ``h`` (a :class:`mr_core.kernels.Kernel`),
+        or ``None`` when the block has none or compiled kernels are disabled."""
+        return None

@@ -201,8 +201,6 @@ class BlockNode(Node):
     # ----------------------------------------------------------------- stepping
     def _step(self, values: dict) -> None:
         t0 = time.perf_counter()
-        if self.mode == "realtime":
-            self._check_stale(time.monotonic())
         inputs = {t: np.array([v]) for t, v in self.filter_inputs(dict(values)).items()}
         out = self.block.step(inputs, self.h)
         self.k += 1

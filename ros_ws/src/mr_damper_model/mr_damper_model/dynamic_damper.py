@@ -68,8 +68,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+import math
+
 import numpy as np
 
+from mr_core import kernels
 from mr_core.block import Block, ParameterError, ParamSpec, column
 
 _MODEL = "thesis Sec. 5.2, Fig. 5-1(b)"
@@ -175,3 +178,45 @@ class MRDamper(Block):
         add(x2, v * h, out=self._x2_end)
         self._force = y
         return {"damper/force": y.copy()}
+
+    def kernel(self, h: float) -> kernels.Kernel | None:
+        """The compiled step (:func:`_step_kernel`) over this damper's state and substep constants."""
+        if not kernels.ENABLED:
+            return None
+        if h != self._h:
+            self._prepare(h)
+        for name in ("_force", "_x2_end", "_mom", "_i_eff"):  # own, contiguous: the kernel updates them in place
+            setattr(self, name, np.array(getattr(self, name), dtype=float))
+        p = self._p
+        state = (self._force, self._x2_end, self._mom, self._i_eff, p["k"], p["F_y0"], p["F_ysat"], self._inv_isat,
+                 p["I_max"], self._kdt2, self._beta, self._g1, self._g3, self._lag_mid, self._lag_end,
+                 self._odd[:, 0].copy())
+        return kernels.Kernel(_step_kernel, state)
+
+
+@kernels.kernel
+def _step_kernel(state, inputs, outputs, h):
+    """:meth:`MRDamper.step` per batch element, in the same order of operations (compiled by numba)."""
+    force, x2_end, mom, i_eff, k, fy0, fysat, inv_isat, i_max, kdt2, beta, g1, g3, lag_mid, lag_end, odd = state
+    x2, v, cmd = inputs
+    out = outputs[0]
+    n_sub = odd.size
+    for i in range(out.size):
+        i_cmd = min(max(cmd[i], 0.0), i_max[i])
+        di = i_eff[i] - i_cmd
+        i_eff[i] = i_cmd + di * lag_end[i]
+        kh = kdt2[i] * v[i]
+        y = force[i] + k[i] * (x2[i] - x2_end[i])
+        m = mom[i]
+        for j in range(n_sub):
+            fy = math.tanh(lag_mid[j, i] * (di * inv_isat[i]) + i_cmd * inv_isat[i]) * fysat[i] + fy0[i]
+            r = m + y + odd[j] * kh
+            c = max(min(r * beta[i], fy), -fy)
+            r = r - c
+            m = g1[i] * r - m
+            y = y - g3[i] * r
+        y += (2.0 * n_sub) * kh
+        x2_end[i] = x2[i] + v[i] * h
+        mom[i] = m
+        force[i] = y
+        out[i] = y

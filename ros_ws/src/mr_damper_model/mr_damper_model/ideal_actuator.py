@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mr_core.block import Block, ParamSpec
+from mr_core import kernels
+from mr_core.block import Block, ParamSpec, column
 
 
 class IdealActuator(Block):
@@ -27,3 +28,17 @@ class IdealActuator(Block):
     def step(self, inputs, h):
         limit = self.params["F_limit"]
         return {"damper/force": np.clip(inputs["damper/force_demand"], -limit, limit)}
+
+    def kernel(self, h: float) -> kernels.Kernel | None:
+        """The compiled step (:func:`_step_kernel`)."""
+        return kernels.Kernel(_step_kernel, (column(self.params["F_limit"], self.n),)) if kernels.ENABLED else None
+
+
+@kernels.kernel
+def _step_kernel(state, inputs, outputs, h):
+    """:meth:`IdealActuator.step` per batch element: the demand, clipped to +/-F_limit (compiled by numba)."""
+    limit = state[0]
+    demand = inputs[0]
+    force = outputs[0]
+    for i in range(force.size):
+        force[i] = min(max(demand[i], -limit[i]), limit[i])

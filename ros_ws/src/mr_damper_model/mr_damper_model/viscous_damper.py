@@ -12,7 +12,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from mr_core.block import Block, ParamSpec
+from mr_core import kernels
+from mr_core.block import Block, ParamSpec, column
 
 
 class ViscousDamper(Block):
@@ -34,3 +35,17 @@ class ViscousDamper(Block):
         force = np.empty(self.n)
         np.multiply(self.params["C_p"], inputs["damper/velocity"], out=force)
         return {"damper/force": force}
+
+    def kernel(self, h: float) -> kernels.Kernel | None:
+        """The compiled step (:func:`_step_kernel`)."""
+        return kernels.Kernel(_step_kernel, (column(self.params["C_p"], self.n),)) if kernels.ENABLED else None
+
+
+@kernels.kernel
+def _step_kernel(state, inputs, outputs, h):
+    """:meth:`ViscousDamper.step` per batch element: ``F_{k+1} = C_p v_k`` (compiled by numba)."""
+    c_p = state[0]
+    v = inputs[1]
+    force = outputs[0]
+    for i in range(force.size):
+        force[i] = c_p[i] * v[i]

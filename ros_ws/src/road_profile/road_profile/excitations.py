@@ -60,8 +60,10 @@ from pathlib import Path
 import numpy as np
 from scipy.signal import butter, firls, sosfreqz
 
+from mr_core import kernels
 from mr_core.block import Block, ParameterError, ParamSpec, column
 from road_profile.psd_road import MAX_SAMPLES, _batch_view, band_mask, generate_profile
+from road_profile.replay import replay
 
 FIR_CYCLES = 6.0
 """Least-squares FIR length in periods of its cut-off: ``numtaps = 2 round(3 / (f_c dt)) + 1``
@@ -186,15 +188,23 @@ class _ClockedSource(Block):
 
     def _reset(self, params: dict, n: int) -> dict:
         self._prepare(params, n)
-        self._dt, self._k = params["dt"], 0
+        self._dt, self._k = params["dt"], np.zeros(1, dtype=np.int64)  # an array: kernels advance it in place
         return self._sample(0)
 
     def step(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
         """Advance one sample (``h`` must equal ``dt``) and return the signal at ``t + h``."""
+        self._check_step(h)
+        self._k[0] += 1
+        return self._sample(int(self._k[0]))
+
+    def _check_step(self, h: float) -> None:
         if abs(h - self._dt) > 1e-12 * self._dt:
             raise ValueError(f"{self.NAME}: step h={h!r} s differs from the sample time dt={self._dt!r} s")
-        self._k += 1
-        return self._sample(self._k)
+
+    def _replay(self, h: float, wrap: bool) -> kernels.Kernel | None:
+        """The compiled step of a record-based source (:func:`road_profile.replay.replay_kernel`)."""
+        self._check_step(h)
+        return replay(self._k, self._records[0][:, 0], self._records[1][:, 0], wrap)
 
     def _prepare(self, params: dict, n: int) -> None:
         raise NotImplementedError
@@ -247,6 +257,10 @@ class FilteredNoise(_ClockedSource):
     def _sample(self, k: int) -> dict:
         k %= self._records[0].shape[0]
         return dict(zip(TOPICS, (record[k] for record in self._records)))
+
+    def kernel(self, h: float) -> kernels.Kernel | None:
+        """The compiled step, wrapping at the record end."""
+        return self._replay(h, wrap=True)
 
     def _record_samples(self, params: dict, band: tuple[float, float]) -> int:
         """Samples in the periodic record, after checking the band against the record, ``dt`` and the cut-off."""
@@ -387,6 +401,10 @@ class CsvReplay(_ClockedSource):
     def _sample(self, k: int) -> dict:
         k = min(k, self._records[0].shape[0] - 1)
         return dict(zip(TOPICS, (record[k] for record in self._records)))
+
+    def kernel(self, h: float) -> kernels.Kernel | None:
+        """The compiled step, holding the last sample."""
+        return self._replay(h, wrap=False)
 
     def _column(self, table: dict, lines: np.ndarray, path: Path, name: str, param: str) -> np.ndarray:
         """Column ``name`` (given by parameter ``param``) of the file, checked to be finite."""

@@ -29,7 +29,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from scipy.signal import welch
 
+from mr_core import kernels
 from mr_core.block import Block, ParameterError, ParamSpec
+from road_profile.replay import replay
 
 MPH = 0.44704
 """One mile per hour in m/s (Table 5-3 gives the speeds in miles/hr)."""
@@ -218,18 +220,26 @@ class PsdRoad(Block):
         displacement, velocity = generate_profile(C, w, speed_mph * MPH, dt, n_samples, band, params["seed"])
         self._dt = dt
         self._records = tuple(_batch_view(x, n) for x in (displacement, velocity))
-        self._k = 0
+        self._k = np.zeros(1, dtype=np.int64)  # an array: the compiled kernel advances it in place
         return self._sample()
 
     def step(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
         """Advance one sample (``h`` must equal ``dt``) and return the road at ``t + h``."""
-        if abs(h - self._dt) > 1e-12 * self._dt:
-            raise ValueError(f"{self.NAME}: step h={h!r} s differs from the record sample time dt={self._dt!r} s")
-        self._k = (self._k + 1) % self._records[0].shape[0]
+        self._check_step(h)
+        self._k[0] = (self._k[0] + 1) % self._records[0].shape[0]
         return self._sample()
 
+    def kernel(self, h: float) -> kernels.Kernel | None:
+        """The compiled step (:func:`road_profile.replay.replay_kernel`): the next sample of the record."""
+        self._check_step(h)
+        return replay(self._k, self._records[0][:, 0], self._records[1][:, 0], wrap=True)
+
+    def _check_step(self, h: float) -> None:
+        if abs(h - self._dt) > 1e-12 * self._dt:
+            raise ValueError(f"{self.NAME}: step h={h!r} s differs from the record sample time dt={self._dt!r} s")
+
     def _sample(self) -> dict:
-        k = self._k
+        k = int(self._k[0])
         return {"road/displacement": self._records[0][k], "road/velocity": self._records[1][k]}
 
     def _road_constants(self, params: dict) -> tuple[float, float, float]:
@@ -261,3 +271,4 @@ def _batch_view(x: np.ndarray, n: int) -> np.ndarray:
     """Read-only ``(len(x), n)`` zero-copy view of a record: row ``k`` is sample ``k`` for the batch."""
     x.flags.writeable = False
     return np.broadcast_to(x[:, None], (x.size, n))
+

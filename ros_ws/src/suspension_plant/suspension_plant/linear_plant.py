@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
+from mr_core import kernels
 from mr_core.block import Block
 
 #: Inputs every linear plant takes, in augmented-state order after the plant's own states.
@@ -59,6 +60,14 @@ class LinearPlant(Block):
         self._s = np.einsum("...ij,...j->...i", self.transition(h), s)
         return self._outputs()
 
+    def kernel(self, h: float) -> kernels.Kernel | None:
+        """The compiled step (:func:`_step_kernel`): ``s_{k+1} = expm(M h) s_k``, ``y = C s``."""
+        if not kernels.ENABLED:
+            return None
+        self._s = np.ascontiguousarray(self._s)
+        return kernels.Kernel(_step_kernel, (self._s, np.ascontiguousarray(self.transition(h)),
+                                             np.ascontiguousarray(self._C), np.empty(self._s.shape[1])))
+
     @property
     def state(self) -> dict:
         """The plant states at the current time, by name."""
@@ -75,3 +84,26 @@ def augmented(A: np.ndarray, b_z: np.ndarray, b_v: np.ndarray, b_F: np.ndarray) 
     M[:, :ns, ns + 2] = b_F
     M[:, ns, ns + 1] = 1.0
     return M
+
+
+@kernels.kernel
+def _step_kernel(state, inputs, outputs, h):
+    """:meth:`LinearPlant.step` per batch element (compiled by numba); ``h`` is fixed by the transition."""
+    s, phi, c, tmp = state
+    na = s.shape[1]
+    ns = na - len(inputs)
+    for i in range(s.shape[0]):
+        for j in range(len(inputs)):
+            s[i, ns + j] = inputs[j][i]
+        for r in range(na):
+            acc = 0.0
+            for q in range(na):
+                acc += phi[i, r, q] * s[i, q]
+            tmp[r] = acc
+        for r in range(na):
+            s[i, r] = tmp[r]
+        for r in range(len(outputs)):
+            acc = 0.0
+            for q in range(na):
+                acc += c[i, r, q] * s[i, q]
+            outputs[r][i] = acc
