@@ -66,9 +66,8 @@ spring deflection accordingly), the fluid momentum ``2 m_f u / dt`` and ``I_eff`
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
