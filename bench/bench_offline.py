@@ -1,7 +1,9 @@
 """Offline engine benchmarks: one configuration against real time, and a 1000-configuration sweep.
 
 * ``realtime_factor_single``: simulated seconds per wall second of one quarter car with the dynamic
-  MR damper under on/off skyhook on the 60 s motorway (``quarter_car_onoff``);
+  MR damper under on/off skyhook on the 60 s motorway (``quarter_car_onoff``), compiled loop loaded
+  (``first_run_s``: the first run of the process, which loads or compiles it), and
+  ``realtime_factor_single_numpy`` with the numpy loop;
 * ``sweep_1000_wall_s``: the same 60 s run for 1000 configurations as one vectorised batch (on/off
   I_max over 0-0.5 A), with ``sweep_config_s_per_s`` and the sweep's peak resident memory
   (``sweep_peak_rss_mb``, measured in a fresh process), and that memory at a tenth of the batch and
@@ -53,9 +55,19 @@ def run(results: dict) -> None:
     scenario = load_scenario("quarter_car_onoff", duration=DURATION)
     t0 = time.perf_counter()
     simulate(scenario, keep=None)
+    first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    res = simulate(scenario, keep=None)
     wall = time.perf_counter() - t0
     report(results, "realtime_factor_single", DURATION / wall,
-           f"one configuration: {DURATION:.0f} s simulated in {wall:.2f} s = {DURATION / wall:.1f}x real time")
+           f"one configuration ({res.backend}): {DURATION:.0f} s simulated in {wall:.3f} s = {DURATION / wall:.0f}x "
+           f"real time (first run in this process, loading or compiling the loop: {first:.2f} s)")
+    results["first_run_s"] = first
+    t0 = time.perf_counter()
+    simulate(scenario, keep=None, backend="numpy")
+    numpy_wall = time.perf_counter() - t0
+    report(results, "realtime_factor_single_numpy", DURATION / numpy_wall,
+           f"the same with the numpy loop: {numpy_wall:.2f} s = {DURATION / numpy_wall:.1f}x real time")
     sweep = _child(1000, DURATION)
     report(results, "sweep_1000_wall_s", sweep["wall_s"], f"1000 configurations x {DURATION:.0f} s: "
            f"{sweep['wall_s']:.1f} s wall, {1000 * DURATION / sweep['wall_s']:.0f} configuration-seconds per second")

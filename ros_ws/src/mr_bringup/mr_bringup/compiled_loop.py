@@ -33,21 +33,26 @@ from numba import njit
 {imports}
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def loop(k_begin, k_end, steps, h, bus, new, states, metric_rows, start, sq, peak, kept_rows, hist):
+{views}
+    topics, n = bus.shape
     for k in range(k_begin, k_end):
         for j in range(kept_rows.size):
-            hist[k, j, :] = bus[kept_rows[j]]
+            for i in range(n):
+                hist[k, j, i] = bus[kept_rows[j], i]
         if k >= start:
             for j in range(metric_rows.size):
-                x = bus[metric_rows[j]]
-                for i in range(x.size):
-                    sq[j, i] += x[i] * x[i]
-                    peak[j, i] = max(peak[j, i], abs(x[i]))
+                for i in range(n):
+                    x = bus[metric_rows[j], i]
+                    sq[j, i] += x * x
+                    peak[j, i] = max(peak[j, i], abs(x))
         if k == steps:
             break
 {calls}
-        bus[:, :] = new
+        for j in range(topics):
+            for i in range(n):
+                bus[j, i] = new[j, i]
 '''
 
 _loaded: dict[str, Callable] = {}
@@ -91,12 +96,13 @@ def run(blocks: dict[str, Block], kernels: list[Kernel], bus: dict[str, np.ndarr
 
 def _compiled(fns: list[Callable], wiring: list[tuple[list[int], list[int]]]) -> Callable:
     """The generated loop for these kernels and rows, imported from the cache directory."""
-    imports, calls = [], []
+    imports, views, calls = [], [], []
     for i, (fn, (ins, outs)) in enumerate(zip(fns, wiring)):
         imports.append(f"from {fn.__module__} import {fn.__name__} as lazy_{i}\nkernel_{i} = lazy_{i}.compiled")
         tup = lambda src, rows: "(" + "".join(f"{src}[{r}], " for r in rows) + ")"  # noqa: E731
-        calls.append(f"        kernel_{i}(states[{i}], {tup('bus', ins)}, {tup('new', outs)}, h)")
-    source = _TEMPLATE.format(imports="\n".join(imports), calls="\n".join(calls))
+        views.append(f"    in_{i}, out_{i} = {tup('bus', ins)}, {tup('new', outs)}")  # row views, made once
+        calls.append(f"        kernel_{i}(states[{i}], in_{i}, out_{i}, h)")
+    source = _TEMPLATE.format(imports="\n".join(imports), views="\n".join(views), calls="\n".join(calls))
     digest = hashlib.sha256(source.encode()).hexdigest()[:16]
     if digest not in _loaded:
         path = _cache_dir() / f"loop_{digest}.py"

@@ -53,7 +53,7 @@ class LazyKernel:
         if self._compiled is None:
             import numba
 
-            self._compiled = numba.njit(cache=True, nogil=True)(self.py_func)
+            self._compiled = numba.njit(cache=True, nogil=True, error_model="numpy")(self.py_func)
         return self._compiled
 
     def __call__(self, *args):

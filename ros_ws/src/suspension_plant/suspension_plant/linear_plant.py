@@ -91,10 +91,11 @@ def _step_kernel(state, inputs, outputs, h):
     """:meth:`LinearPlant.step` per batch element (compiled by numba); ``h`` is fixed by the transition."""
     s, phi, c, tmp = state
     na = s.shape[1]
-    ns = na - len(inputs)
     for i in range(s.shape[0]):
-        for j in range(len(inputs)):
-            s[i, ns + j] = inputs[j][i]
+        j = na - len(inputs)
+        for x in inputs:
+            s[i, j] = x[i]
+            j += 1
         for r in range(na):
             acc = 0.0
             for q in range(na):
@@ -102,8 +103,10 @@ def _step_kernel(state, inputs, outputs, h):
             tmp[r] = acc
         for r in range(na):
             s[i, r] = tmp[r]
-        for r in range(len(outputs)):
+        r = 0
+        for out in outputs:
             acc = 0.0
             for q in range(na):
                 acc += c[i, r, q] * s[i, q]
-            outputs[r][i] = acc
+            out[i] = acc
+            r += 1

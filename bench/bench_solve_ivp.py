@@ -1,0 +1,141 @@
+"""The offline engine against scipy ``solve_ivp`` at equal accuracy (issue 7).
+
+The model is the quarter car (thesis Table 5-2) with the dynamic MR damper (Sec. 5.2) under on/off
+skyhook (Eqs. 5-3/5-4, I_max = 0.08 A, the ``quarter_car_onoff`` scenario) on 60 s of motorway, written
+as a user of scipy would: one ODE right-hand side in plain Python floats, with the damper's fluid state
+(x1, u = x1'), the lagged current I_eff and the on/off law switching continuously::
+
+    M_c x_c'' = -K (x_c - x_w) - F,      M_w x_w'' = K (x_c - x_w) + F - K_w (x_w - z_r) - C_w (x_w' - z_r')
+    F = k (x_c - x_w - x1),   m_f u' = F - chi(u, I_eff),   tau I_eff' = I_cmd - I_eff,
+    I_cmd = I_max if v_c (x_c' - x_w') > 0 else 0
+
+with the road of the scenario held as the engine holds it (z_r = z_k + v_k (t - t_k) over each sample).
+The reference is DOP853 at rtol 1e-10.  Each method's accuracy is the worst relative error of the three
+RMS metrics (body acceleration, dynamic tyre force, working space, after 2 s) against the reference; for
+RK45 and LSODA the loosest rtol of a ladder that is within 1 % is timed.  The engine integrates the
+graph's sampled-data model (1 ms exchange step, DESIGN 4: the controller and the damper answer one step
+late and the plant holds the force), whose own discretisation error is measured against the same run with
+8x finer damper substeps (the plant step is exact); how far that model lies from the continuous one is
+reported separately (``sampled_vs_continuous_pct``), it is a property of the model, not of the solver.
+``speedup_vs_solve_ivp`` is the faster solve_ivp method's wall time over the engine's.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+
+from bench_common import report
+
+DURATION = 60.0
+SKIP_S = 2.0
+TOLERANCE = 0.01
+LADDER = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
+
+
+def _problem():
+    """Parameters, road samples and the engine's own result for the scenario."""
+    from mr_bringup.engine import build_blocks, simulate
+    from mr_bringup.scenario import load_scenario
+
+    scenario = load_scenario("quarter_car_onoff", duration=DURATION)
+    blocks, _, _ = build_blocks(scenario)
+    params = {**blocks["plant"].params, **{f"d_{k}": v for k, v in blocks["damper"].params.items()},
+              **{f"c_{k}": v for k, v in blocks["controller"].params.items()}}
+    road = simulate(scenario, keep=["road/displacement", "road/velocity"])
+    return scenario, params, road.series["road/displacement"], road.series["road/velocity"]
+
+
+def _rhs_factory(p: dict, z: np.ndarray, vz: np.ndarray, h: float):
+    """The right-hand side ``f(t, y)``, y = (x_c, v_c, x_w, v_w, x1, u, I_eff), in plain Python floats."""
+    Mc, Mw, K, Kw, Cw = p["M_c"], p["M_w"], p["K"], p["K_w"], p["C_w"]
+    k, mf, c_pre, c_post = p["d_k"], p["d_m_f"], p["d_C_pre"], p["d_C_post"]
+    fy0, fysat, isat, tau = p["d_F_y0"], p["d_F_ysat"], p["d_I_sat"], p["d_tau"]
+    i_max = min(p["c_I_max"], p["d_I_max"])
+    zl, vl, last = z.tolist(), vz.tolist(), z.size - 1
+
+    def rhs(t, y):
+        xc, vc, xw, vw, x1, u, ieff = y
+        j = min(int(t / h), last)
+        zr = zl[j] + vl[j] * (t - j * h)
+        force = k * (xc - xw - x1)
+        fy = fy0 + fysat * math.tanh(ieff / isat)
+        chi = c_post * u + max(-fy, min(fy, (c_pre - c_post) * u))
+        i_cmd = i_max if vc * (vc - vw) > 0.0 else 0.0
+        return (vc, (-K * (xc - xw) - force) / Mc, vw,
+                (K * (xc - xw) + force - Kw * (xw - zr) - Cw * (vw - vl[j])) / Mw,
+                u, (force - chi) / mf, (i_cmd - ieff) / tau)
+
+    return rhs
+
+
+def _metrics(p: dict, y: np.ndarray, z: np.ndarray, vz: np.ndarray, h: float) -> dict:
+    """RMS metrics of a solution sampled on the exchange grid (rows: samples; after ``SKIP_S``)."""
+    xc, vc, xw, vw, x1 = y[:5]
+    force = p["d_k"] * (xc - xw - x1)
+    signals = {"rms_body_acc": (-p["K"] * (xc - xw) - force) / p["M_c"],
+               "rms_tyre_force": p["K_w"] * (z - xw) + p["C_w"] * (vz - vw), "rms_travel": xc - xw}
+    start = int(round(SKIP_S / h))
+    return {key: float(np.sqrt(np.mean(x[start:] ** 2))) for key, x in signals.items()}
+
+
+def _solve(method: str, rtol: float, p, z, vz, h) -> tuple[dict, float, int]:
+    from scipy.integrate import solve_ivp
+
+    grid = np.arange(z.size) * h
+    rhs = _rhs_factory(p, z, vz, h)
+    t0 = time.perf_counter()
+    sol = solve_ivp(rhs, (0.0, grid[-1]), np.zeros(7), method=method, t_eval=grid, rtol=rtol, atol=rtol * 1e-3)
+    wall = time.perf_counter() - t0
+    if not sol.success:
+        raise RuntimeError(f"solve_ivp {method} rtol={rtol}: {sol.message}")
+    return _metrics(p, sol.y, z, vz, h), wall, int(sol.nfev)
+
+
+def _error(metrics: dict, ref: dict) -> float:
+    return max(abs(metrics[k] / ref[k] - 1.0) for k in ref)
+
+
+def run(results: dict) -> None:
+    from mr_bringup.engine import simulate
+
+    print("offline engine vs scipy solve_ivp (quarter car + dynamic MR damper + on/off skyhook, 60 s motorway)",
+          file=sys.stderr)
+    scenario, p, z, vz = _problem()
+    h = scenario.h
+    ref, ref_wall, _ = _solve("DOP853", 1e-10, p, z, vz, h)
+    print(f"  continuous reference, DOP853 rtol 1e-10: {ref_wall:.1f} s, "
+          + ", ".join(f"{k} {v:.6g}" for k, v in ref.items()), file=sys.stderr)
+    walls = {}
+    for method in ("RK45", "LSODA"):
+        for rtol in LADDER:
+            metrics, wall, nfev = _solve(method, rtol, p, z, vz, h)
+            err = _error(metrics, ref)
+            print(f"  {method} rtol {rtol:g}: {wall:.2f} s, {nfev} evaluations, worst RMS error {100 * err:.2f} %",
+                  file=sys.stderr, flush=True)
+            if err <= TOLERANCE:
+                walls[method] = wall
+                results[f"solve_ivp_{method.lower()}_s"] = wall
+                results[f"solve_ivp_{method.lower()}_rtol"] = rtol
+                break
+    simulate(scenario, keep=None)  # load (or compile) the engine's loop once
+    t0 = time.perf_counter()
+    engine = simulate(scenario, keep=None)
+    engine_wall = time.perf_counter() - t0
+    converged = scenario.with_params("damper", n_sub=64)  # 8x finer damper substeps: the engine's own reference
+    own_err = _error(engine.metrics, simulate(converged, keep=None).metrics)
+    report(results, "engine_error_vs_own_reference", own_err,
+           f"engine (h = {h * 1e3:g} ms, {engine.backend}): {engine_wall:.3f} s, worst RMS error {100 * own_err:.3f} % "
+           "against itself with 8x finer damper substeps")
+    model_err = _error(engine.metrics, ref)
+    report(results, "sampled_vs_continuous_pct", 100 * model_err,
+           f"the engine's sampled-data model (controller and damper answer one {h * 1e3:g} ms step late, force held) "
+           f"differs from the continuous one by {100 * model_err:.1f} % (worst RMS metric)")
+    fastest = min(walls.values())
+    report(results, "speedup_vs_solve_ivp", fastest / engine_wall,
+           f"speed-up, each within {100 * TOLERANCE:g} % of its own model's tight solution: {fastest / engine_wall:.0f}x "
+           f"over the faster solve_ivp ({', '.join(f'{m} {w:.1f} s' for m, w in walls.items())}; "
+           f"engine {engine_wall:.3f} s)")
