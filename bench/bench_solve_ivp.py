@@ -136,6 +136,7 @@ def run(results: dict) -> None:
            f"differs from the continuous one by {100 * model_err:.1f} % (worst RMS metric)")
     fastest = min(walls.values())
     report(results, "speedup_vs_solve_ivp", fastest / engine_wall,
-           f"speed-up, each within {100 * TOLERANCE:g} % of its own model's tight solution: {fastest / engine_wall:.0f}x "
+           f"speed-up, each within {100 * TOLERANCE:g} % of its own model's tight solution: "
+           f"{fastest / engine_wall:.0f}x "
            f"over the faster solve_ivp ({', '.join(f'{m} {w:.1f} s' for m, w in walls.items())}; "
            f"engine {engine_wall:.3f} s)")

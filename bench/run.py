@@ -13,9 +13,10 @@ import sys
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
+import bench_solve_ivp  # noqa: E402
+
 import bench_offline  # noqa: E402
 import bench_ros  # noqa: E402
-import bench_solve_ivp  # noqa: E402
 from bench_common import save  # noqa: E402
 
 SUITES = {"offline": bench_offline.run, "solve_ivp": bench_solve_ivp.run, "ros": bench_ros.run}
