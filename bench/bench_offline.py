@@ -56,11 +56,15 @@ def run(results: dict) -> None:
     t0 = time.perf_counter()
     simulate(scenario, keep=None)
     first = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    res = simulate(scenario, keep=None)
-    wall = time.perf_counter() - t0
+    walls = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        res = simulate(scenario, keep=None)
+        walls.append(time.perf_counter() - t0)
+    wall = min(walls)
     report(results, "realtime_factor_single", DURATION / wall,
-           f"one configuration ({res.backend}): {DURATION:.0f} s simulated in {wall:.3f} s = {DURATION / wall:.0f}x "
+           f"one configuration ({res.backend}): {DURATION:.0f} s simulated in {wall:.3f} s (best of 5) = "
+           f"{DURATION / wall:.0f}x "
            f"real time (first run in this process, loading or compiling the loop: {first:.2f} s)")
     results["first_run_s"] = first
     t0 = time.perf_counter()

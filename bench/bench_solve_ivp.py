@@ -17,7 +17,10 @@ graph's sampled-data model (1 ms exchange step, DESIGN 4: the controller and the
 late and the plant holds the force), whose own discretisation error is measured against the same run with
 8x finer damper substeps (the plant step is exact); how far that model lies from the continuous one is
 reported separately (``sampled_vs_continuous_pct``), it is a property of the model, not of the solver.
-``speedup_vs_solve_ivp`` is the faster solve_ivp method's wall time over the engine's.
+``speedup_vs_solve_ivp`` is the faster solve_ivp method's wall time over the engine's (best of 5 runs).
+``speedup_vs_solve_ivp_continuous`` repeats the comparison on the continuous model itself: the engine at
+``FINE_H`` = 0.25 ms, where its sampled-data model is within 1 % of the continuous reference, and
+everything on the road sampled at that step (a new reference, about 3 minutes).
 """
 
 from __future__ import annotations
@@ -33,15 +36,22 @@ from bench_common import report
 DURATION = 60.0
 SKIP_S = 2.0
 TOLERANCE = 0.01
+#: The engine's exchange step that brings its sampled-data model within TOLERANCE of the continuous one.
+FINE_H = 2.5e-4
 LADDER = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
 
 
-def _problem():
-    """Parameters, road samples and the engine's own result for the scenario."""
-    from mr_bringup.engine import build_blocks, simulate
-    from mr_bringup.scenario import load_scenario
+def _problem(h: float):
+    """The scenario at exchange step ``h``, its parameters and its road samples."""
+    import yaml
 
-    scenario = load_scenario("quarter_car_onoff", duration=DURATION)
+    from mr_bringup.engine import build_blocks, simulate
+    from mr_bringup.scenario import parse_scenario, resolve_path
+
+    path = resolve_path("quarter_car_onoff")
+    doc = yaml.safe_load(path.read_text())
+    doc["graph"]["h"] = h  # the road is generated at this sample time (another realisation of the PSD)
+    scenario = parse_scenario(doc, path, duration=DURATION)
     blocks, _, _ = build_blocks(scenario)
     params = {**blocks["plant"].params, **{f"d_{k}": v for k, v in blocks["damper"].params.items()},
               **{f"c_{k}": v for k, v in blocks["controller"].params.items()}}
@@ -99,16 +109,21 @@ def _error(metrics: dict, ref: dict) -> float:
     return max(abs(metrics[k] / ref[k] - 1.0) for k in ref)
 
 
-def run(results: dict) -> None:
+def _engine(scenario, repeat: int = 5):
+    """The engine's result and its best wall time of ``repeat`` runs (after one that loads the loop)."""
     from mr_bringup.engine import simulate
 
-    print("offline engine vs scipy solve_ivp (quarter car + dynamic MR damper + on/off skyhook, 60 s motorway)",
-          file=sys.stderr)
-    scenario, p, z, vz = _problem()
-    h = scenario.h
-    ref, ref_wall, _ = _solve("DOP853", 1e-10, p, z, vz, h)
-    print(f"  continuous reference, DOP853 rtol 1e-10: {ref_wall:.1f} s, "
-          + ", ".join(f"{k} {v:.6g}" for k, v in ref.items()), file=sys.stderr)
+    simulate(scenario, keep=None)
+    walls = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        result = simulate(scenario, keep=None)
+        walls.append(time.perf_counter() - t0)
+    return result, min(walls)
+
+
+def _solve_ivp_at_tolerance(p, z, vz, h, ref, results: dict, tag: str) -> dict:
+    """RK45 and LSODA at the loosest rtol of LADDER within TOLERANCE of ``ref``: ``{method: wall_s}``."""
     walls = {}
     for method in ("RK45", "LSODA"):
         for rtol in LADDER:
@@ -118,18 +133,31 @@ def run(results: dict) -> None:
                   file=sys.stderr, flush=True)
             if err <= TOLERANCE:
                 walls[method] = wall
-                results[f"solve_ivp_{method.lower()}_s"] = wall
-                results[f"solve_ivp_{method.lower()}_rtol"] = rtol
+                results[f"solve_ivp_{method.lower()}_s{tag}"] = wall
+                results[f"solve_ivp_{method.lower()}_rtol{tag}"] = rtol
                 break
-    simulate(scenario, keep=None)  # load (or compile) the engine's loop once
-    t0 = time.perf_counter()
-    engine = simulate(scenario, keep=None)
-    engine_wall = time.perf_counter() - t0
-    converged = scenario.with_params("damper", n_sub=64)  # 8x finer damper substeps: the engine's own reference
-    own_err = _error(engine.metrics, simulate(converged, keep=None).metrics)
+    return walls
+
+
+def _reference(p, z, vz, h) -> dict:
+    ref, wall, _ = _solve("DOP853", 1e-10, p, z, vz, h)
+    print(f"  continuous reference, DOP853 rtol 1e-10 (road sampled every {h * 1e3:g} ms): {wall:.1f} s, "
+          + ", ".join(f"{k} {v:.6g}" for k, v in ref.items()), file=sys.stderr, flush=True)
+    return ref
+
+
+def run(results: dict) -> None:
+    print("offline engine vs scipy solve_ivp (quarter car + dynamic MR damper + on/off skyhook, 60 s motorway)",
+          file=sys.stderr)
+    scenario, p, z, vz = _problem(1e-3)
+    h = scenario.h
+    ref = _reference(p, z, vz, h)
+    walls = _solve_ivp_at_tolerance(p, z, vz, h, ref, results, "")
+    engine, engine_wall = _engine(scenario)
+    own_err = _error(engine.metrics, _engine(scenario.with_params("damper", n_sub=64), repeat=1)[0].metrics)
     report(results, "engine_error_vs_own_reference", own_err,
-           f"engine (h = {h * 1e3:g} ms, {engine.backend}): {engine_wall:.3f} s, worst RMS error {100 * own_err:.3f} % "
-           "against itself with 8x finer damper substeps")
+           f"engine (h = {h * 1e3:g} ms, {engine.backend}): {engine_wall:.3f} s (best of 5), worst RMS error "
+           f"{100 * own_err:.3f} % against itself with 8x finer damper substeps")
     model_err = _error(engine.metrics, ref)
     report(results, "sampled_vs_continuous_pct", 100 * model_err,
            f"the engine's sampled-data model (controller and damper answer one {h * 1e3:g} ms step late, force held) "
@@ -137,6 +165,23 @@ def run(results: dict) -> None:
     fastest = min(walls.values())
     report(results, "speedup_vs_solve_ivp", fastest / engine_wall,
            f"speed-up, each within {100 * TOLERANCE:g} % of its own model's tight solution: "
-           f"{fastest / engine_wall:.0f}x "
-           f"over the faster solve_ivp ({', '.join(f'{m} {w:.1f} s' for m, w in walls.items())}; "
-           f"engine {engine_wall:.3f} s)")
+           f"{fastest / engine_wall:.0f}x over the faster solve_ivp ({_walls(walls)}; engine {engine_wall:.3f} s)")
+
+    fine = FINE_H
+    scenario, p, z, vz = _problem(fine)
+    ref = _reference(p, z, vz, fine)
+    engine, engine_wall = _engine(scenario)
+    err = _error(engine.metrics, ref)
+    report(results, "engine_fine_error_vs_continuous", err,
+           f"engine at h = {fine * 1e3:g} ms: {engine_wall:.3f} s, worst RMS error {100 * err:.2f} % against the "
+           "continuous reference")
+    walls = _solve_ivp_at_tolerance(p, z, vz, fine, ref, results, "_fine")
+    fastest = min(walls.values())
+    report(results, "speedup_vs_solve_ivp_continuous", fastest / engine_wall,
+           f"speed-up on the continuous model, both within {100 * TOLERANCE:g} % of its reference: "
+           f"{fastest / engine_wall:.0f}x ({_walls(walls)}; engine at h = {fine * 1e3:g} ms {engine_wall:.3f} s)"
+           + ("" if err <= TOLERANCE else " -- engine outside the tolerance"))
+
+
+def _walls(walls: dict) -> str:
+    return ", ".join(f"{m} {w:.1f} s" for m, w in walls.items())
