@@ -100,8 +100,9 @@ def _compiled(fns: list[Callable], wiring: list[tuple[list[int], list[int]]]) ->
     for i, (fn, (ins, outs)) in enumerate(zip(fns, wiring)):
         imports.append(f"from {fn.__module__} import {fn.__name__} as lazy_{i}\nkernel_{i} = lazy_{i}.compiled")
         tup = lambda src, rows: "(" + "".join(f"{src}[{r}], " for r in rows) + ")"  # noqa: E731
-        views.append(f"    in_{i}, out_{i} = {tup('bus', ins)}, {tup('new', outs)}")  # row views, made once
-        calls.append(f"        kernel_{i}(states[{i}], in_{i}, out_{i}, h)")
+        # row views and state tuples unpacked once: per step they would cost a reference-count update per array
+        views.append(f"    state_{i}, in_{i}, out_{i} = states[{i}], {tup('bus', ins)}, {tup('new', outs)}")
+        calls.append(f"        kernel_{i}(state_{i}, in_{i}, out_{i}, h)")
     source = _TEMPLATE.format(imports="\n".join(imports), views="\n".join(views), calls="\n".join(calls))
     digest = hashlib.sha256(source.encode()).hexdigest()[:16]
     if digest not in _loaded:

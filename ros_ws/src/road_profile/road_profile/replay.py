@@ -28,5 +28,8 @@ def replay_kernel(state, inputs, outputs, h):
     counter[0] += 1
     last = displacement.size - 1
     k = counter[0] % displacement.size if wrap[0] else min(counter[0], last)
-    outputs[0][:] = displacement[k]
-    outputs[1][:] = velocity[k]
+    x, v = displacement[k], velocity[k]
+    out_x, out_v = outputs
+    for i in range(out_x.size):
+        out_x[i] = x
+        out_v[i] = v
