@@ -6,8 +6,9 @@
   ``realtime_factor_single_numpy`` with the numpy loop;
 * ``sweep_1000_wall_s``: the same 60 s run for 1000 configurations as one vectorised batch (on/off
   I_max over 0-0.5 A), with ``sweep_config_s_per_s`` and the sweep's peak resident memory
-  (``sweep_peak_rss_mb``, measured in a fresh process), and that memory at a tenth of the batch and
-  a sixth of the duration, to show it scales with the batch, not the duration (metrics are streamed).
+  (``sweep_peak_rss_mb``, measured in a fresh process), and that memory at a tenth and ten times the
+  batch and a sixth of the duration, to show it scales with the batch, not the duration (metrics are
+  streamed).
 """
 
 from __future__ import annotations
@@ -26,19 +27,24 @@ DURATION = 60.0
 
 def _sweep(n: int, duration: float) -> dict:
     """Run the sweep in this process; the figures as a dict (used by the child process)."""
-    import resource
-
     from mr_bringup.engine import simulate
     from mr_bringup.scenario import load_scenario
 
     scenario = load_scenario("quarter_car_onoff", duration=duration)
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    before = _peak_rss_mb()
     t0 = time.perf_counter()
     res = simulate(scenario, batch={"controller": {"I_max": np.linspace(0.0, 0.5, n)}}, keep=None)
     wall = time.perf_counter() - t0
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return {"wall_s": wall, "peak_rss_mb": peak / 1024, "import_rss_mb": before / 1024,
+    return {"wall_s": wall, "peak_rss_mb": _peak_rss_mb(), "import_rss_mb": before,
             "rms_body_acc_mean": float(np.mean(res.metrics["rms_body_acc"]))}
+
+
+def _peak_rss_mb() -> float:
+    """This process's peak resident memory (VmHWM; unlike getrusage's ru_maxrss it is not inherited across exec)."""
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    raise RuntimeError("no VmHWM in /proc/self/status")
 
 
 def _child(n: int, duration: float) -> dict:
@@ -78,13 +84,13 @@ def run(results: dict) -> None:
     results["sweep_config_s_per_s"] = 1000 * DURATION / sweep["wall_s"]
     report(results, "sweep_peak_rss_mb", sweep["peak_rss_mb"], f"peak resident memory {sweep['peak_rss_mb']:.0f} MB "
            f"(the process after imports: {sweep['import_rss_mb']:.0f} MB)")
-    small, short = _child(100, DURATION), _child(1000, DURATION / 6)
-    results["sweep_rss_scaling_mb"] = {"1000x60s": sweep["peak_rss_mb"], "100x60s": small["peak_rss_mb"],
-                                       "1000x10s": short["peak_rss_mb"]}
-    report(results, "sweep_rss_1000x10s_mb", short["peak_rss_mb"], f"memory: 100 x 60 s {small['peak_rss_mb']:.0f} MB, "
-           f"1000 x 10 s {short['peak_rss_mb']:.0f} MB, 1000 x 60 s {sweep['peak_rss_mb']:.0f} MB "
-           "(scales with the batch, not the duration)")
-
+    runs = {"100x60s": _child(100, DURATION), "1000x10s": _child(1000, DURATION / 6), "1000x60s": sweep,
+            "10000x10s": _child(10000, DURATION / 6)}
+    mb = {key: run_["peak_rss_mb"] for key, run_ in runs.items()}
+    results["sweep_rss_scaling_mb"] = mb
+    report(results, "sweep_rss_1000x10s_mb", mb["1000x10s"], "peak memory: " + ", ".join(
+        f"{key.replace('x', ' x ')} {value:.1f} MB" for key, value in mb.items())
+        + f" (imports alone {sweep['import_rss_mb']:.1f} MB): it scales with the batch, not the duration")
 
 if __name__ == "__main__" and sys.argv[1:2] == ["--child"]:
     print(json.dumps(_sweep(int(sys.argv[2]), float(sys.argv[3]))))
