@@ -21,10 +21,17 @@ def runs(tmp_path_factory):
     try:
         graph = mrs_json(["run", "quarter_car_onoff", "--duration", DURATION, "--bag", str(out / "graph"),
                           "--no-plots"], domain)
+        # the numpy loop: the nodes' own arithmetic, so the bags agree to rounding sample by sample (the
+        # compiled loop's tanh may differ by 2 ulp, tests/test_kernels.py)
         offline = mrs_json(["sim", "quarter_car_onoff", "--duration", DURATION, "--bag", str(out / "sim"),
-                            "--no-plots"], domain)
+                            "--no-plots", "--backend", "numpy"], domain)
+        compiled = mrs_json(["sim", "quarter_car_onoff", "--duration", DURATION, "--bag", str(out / "compiled"),
+                             "--no-plots"], domain)
     finally:
         lock.close()
+    assert (offline["backend"], compiled["backend"]) == ("numpy", "compiled")
+    for key, value in offline["metrics"].items():  # the default, compiled engine gives the same metrics
+        assert compiled["metrics"][key] == pytest.approx(value, rel=1e-9), key
     return graph, offline
 
 

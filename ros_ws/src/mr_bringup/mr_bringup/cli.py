@@ -73,7 +73,7 @@ def cmd_sim(args) -> dict:
     if bag.exists():
         raise ScenarioError(f"bag '{bag}' already exists; choose another --bag or remove it")
     t0 = time.perf_counter()
-    res = simulate(scenario)
+    res = simulate(scenario, backend=args.backend)
     wall = time.perf_counter() - t0
     bag.parent.mkdir(parents=True, exist_ok=True)
     partial = bag.with_name(bag.name + ".partial")
@@ -83,6 +83,7 @@ def cmd_sim(args) -> dict:
     partial.rename(bag)
     result = analyze_bag(bag, skip_s=scenario.skip_s, plots=not args.no_plots)
     result["wall_s"] = wall
+    result["backend"] = res.backend
     return result
 
 
@@ -224,6 +225,10 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("scenario", help="shipped scenario name (see 'mrs list') or path to a .yaml file")
         if name == "run":
             sp.add_argument("--mode", choices=("lockstep", "realtime"), help="override the clock mode")
+        else:
+            sp.add_argument("--backend", choices=("auto", "numpy"), default="auto",
+                            help="auto: the compiled loop where every block has a kernel (default); numpy: the "
+                            "blocks' numpy steps, the nodes' own arithmetic")
         sp.add_argument("--duration", type=float, help="override the duration [s]")
         sp.add_argument("--bag", help="output bag directory (must not exist; default runs/<scenario>-...)")
         sp.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="bag storage (default mcap)")
