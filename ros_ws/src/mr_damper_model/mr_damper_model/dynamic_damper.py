@@ -105,7 +105,8 @@ class MRDamper(Block):
                   "s", 1.0e-5, 1.0),
         ParamSpec("I_max", 2.0, "current limit: commands are clipped to [0, I_max] (thesis Sec. 5.3, 2 A)",
                   "A", 0.0, 2.0),
-        ParamSpec("n_sub", 8, "implicit-midpoint substeps per step", "", 1, 1000, kind="int",
+        ParamSpec("n_sub", 8, "implicit-midpoint substeps per step (the quarter-car graph at h = 1 ms needs "
+                  "at least 2: with 1 the exchange with the plant diverges)", "", 1, 1000, kind="int",
                   batchable=False),
         ParamSpec("x0", 0.0, "initial piston displacement x2(t0) = x1(t0), at rest", "m", -1.0, 1.0),
     )
