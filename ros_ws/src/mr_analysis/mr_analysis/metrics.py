@@ -36,7 +36,7 @@ def metrics_from_series(series: dict[str, np.ndarray], h: float, skip_s: float) 
 class StreamingMetrics:
     """The same metrics accumulated one step at a time (memory independent of duration).
 
-    ``sq`` and ``peak`` hold, per signal (row, in ``keys`` order) and batch element, the running
+    ``sq`` and ``peak`` hold, per signal (row, in ``signals`` order) and batch element, the running
     sum of squares and peak magnitude; a compiled loop may accumulate into them directly and then
     call :meth:`absorb`.
     """
@@ -46,9 +46,8 @@ class StreamingMetrics:
         self.k = 0
         self.count = 0
         self.signals = {k: t for k, t in SIGNALS.items() if topics is None or t in topics}
-        self.keys = list(self.signals)
-        self.sq = np.zeros((len(self.keys), n))
-        self.peak = np.zeros((len(self.keys), n))
+        self.sq = np.zeros((len(self.signals), n))
+        self.peak = np.zeros((len(self.signals), n))
 
     def update(self, values: dict[str, np.ndarray]) -> None:
         """Feed the sample of step k (k = 0, 1, ...)."""
@@ -69,7 +68,7 @@ class StreamingMetrics:
         if self.count == 0:
             raise ValueError("no samples after the skip time")
         out = {}
-        for j, key in enumerate(self.keys):
+        for j, key in enumerate(self.signals):
             out[f"rms_{key}"] = _scalar(np.sqrt(self.sq[j] / self.count))
             out[f"peak_{key}"] = _scalar(self.peak[j])
         return out

@@ -92,7 +92,7 @@ class Controller(Block):
     def kernel(self, h: float) -> kernels.Kernel | None:
         """The compiled law (:func:`_law_kernel`); none with virtual-sensor delays (a HILS setting)."""
         p = self.params
-        if not kernels.ENABLED or p["sensor_delay_s"] or p["command_delay_s"]:
+        if p["sensor_delay_s"] or p["command_delay_s"]:
             return None
         code = STRATEGIES.index(self._strategy)
         alpha = p["alpha"] if code in _ALPHA_CODES else 0.0

@@ -179,6 +179,6 @@ class Block:
         raise NotImplementedError
 
     def kernel(self, h: float):
-        """The compiled twin of :meth:`step` for the step ``h`` (a :class:`mr_core.kernels.Kernel`),
-        or ``None`` when the block has none or compiled kernels are disabled."""
+        """The compiled twin of :meth:`step` for the step ``h`` (a :class:`mr_core.kernels.Kernel`), or
+        ``None`` when the block has none; the engine asks only when kernels are enabled."""
         return None

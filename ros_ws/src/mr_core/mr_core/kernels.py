@@ -56,10 +56,7 @@ class LazyKernel:
             self._compiled = numba.njit(cache=True, nogil=True, error_model="numpy")(self.py_func)
         return self._compiled
 
-    def __call__(self, *args):
-        return (self.compiled if ENABLED else self.py_func)(*args)
-
 
 def kernel(fn: Callable) -> LazyKernel:
-    """Mark ``fn`` as a kernel (see the module docstring); compiled lazily when kernels are enabled."""
+    """Mark ``fn`` as a kernel (see the module docstring); compiled on first use."""
     return LazyKernel(fn)

@@ -179,10 +179,8 @@ class MRDamper(Block):
         self._force = y
         return {"damper/force": y.copy()}
 
-    def kernel(self, h: float) -> kernels.Kernel | None:
+    def kernel(self, h: float) -> kernels.Kernel:
         """The compiled step (:func:`_step_kernel`) over this damper's state and substep constants."""
-        if not kernels.ENABLED:
-            return None
         if h != self._h:
             self._prepare(h)
         for name in ("_force", "_x2_end", "_mom", "_i_eff"):  # own, contiguous: the kernel updates them in place

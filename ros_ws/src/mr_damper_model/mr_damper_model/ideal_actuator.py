@@ -29,9 +29,9 @@ class IdealActuator(Block):
         limit = self.params["F_limit"]
         return {"damper/force": np.clip(inputs["damper/force_demand"], -limit, limit)}
 
-    def kernel(self, h: float) -> kernels.Kernel | None:
+    def kernel(self, h: float) -> kernels.Kernel:
         """The compiled step (:func:`_step_kernel`)."""
-        return kernels.Kernel(_step_kernel, (column(self.params["F_limit"], self.n),)) if kernels.ENABLED else None
+        return kernels.Kernel(_step_kernel, (column(self.params["F_limit"], self.n),))
 
 
 @kernels.kernel

@@ -36,9 +36,9 @@ class ViscousDamper(Block):
         np.multiply(self.params["C_p"], inputs["damper/velocity"], out=force)
         return {"damper/force": force}
 
-    def kernel(self, h: float) -> kernels.Kernel | None:
+    def kernel(self, h: float) -> kernels.Kernel:
         """The compiled step (:func:`_step_kernel`)."""
-        return kernels.Kernel(_step_kernel, (column(self.params["C_p"], self.n),)) if kernels.ENABLED else None
+        return kernels.Kernel(_step_kernel, (column(self.params["C_p"], self.n),))
 
 
 @kernels.kernel

@@ -201,7 +201,7 @@ class _ClockedSource(Block):
         if abs(h - self._dt) > 1e-12 * self._dt:
             raise ValueError(f"{self.NAME}: step h={h!r} s differs from the sample time dt={self._dt!r} s")
 
-    def _replay(self, h: float, wrap: bool) -> kernels.Kernel | None:
+    def _replay(self, h: float, wrap: bool) -> kernels.Kernel:
         """The compiled step of a record-based source (:func:`road_profile.replay.replay_kernel`)."""
         self._check_step(h)
         return replay(self._k, self._records[0][:, 0], self._records[1][:, 0], wrap)
@@ -258,7 +258,7 @@ class FilteredNoise(_ClockedSource):
         k %= self._records[0].shape[0]
         return dict(zip(TOPICS, (record[k] for record in self._records)))
 
-    def kernel(self, h: float) -> kernels.Kernel | None:
+    def kernel(self, h: float) -> kernels.Kernel:
         """The compiled step, wrapping at the record end."""
         return self._replay(h, wrap=True)
 
@@ -402,7 +402,7 @@ class CsvReplay(_ClockedSource):
         k = min(k, self._records[0].shape[0] - 1)
         return dict(zip(TOPICS, (record[k] for record in self._records)))
 
-    def kernel(self, h: float) -> kernels.Kernel | None:
+    def kernel(self, h: float) -> kernels.Kernel:
         """The compiled step, holding the last sample."""
         return self._replay(h, wrap=False)
 

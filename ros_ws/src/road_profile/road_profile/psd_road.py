@@ -229,7 +229,7 @@ class PsdRoad(Block):
         self._k[0] = (self._k[0] + 1) % self._records[0].shape[0]
         return self._sample()
 
-    def kernel(self, h: float) -> kernels.Kernel | None:
+    def kernel(self, h: float) -> kernels.Kernel:
         """The compiled step (:func:`road_profile.replay.replay_kernel`): the next sample of the record."""
         self._check_step(h)
         return replay(self._k, self._records[0][:, 0], self._records[1][:, 0], wrap=True)
@@ -271,4 +271,3 @@ def _batch_view(x: np.ndarray, n: int) -> np.ndarray:
     """Read-only ``(len(x), n)`` zero-copy view of a record: row ``k`` is sample ``k`` for the batch."""
     x.flags.writeable = False
     return np.broadcast_to(x[:, None], (x.size, n))
-

@@ -13,10 +13,8 @@ import numpy as np
 from mr_core import kernels
 
 
-def replay(counter: np.ndarray, displacement: np.ndarray, velocity: np.ndarray, wrap: bool) -> kernels.Kernel | None:
-    """The kernel replaying the 1-D records from ``counter[0]`` on (``None`` when kernels are disabled)."""
-    if not kernels.ENABLED:
-        return None
+def replay(counter: np.ndarray, displacement: np.ndarray, velocity: np.ndarray, wrap: bool) -> kernels.Kernel:
+    """The kernel replaying the 1-D records from ``counter[0]`` on."""
     return kernels.Kernel(replay_kernel, (counter, np.ascontiguousarray(displacement, dtype=float),
                                           np.ascontiguousarray(velocity, dtype=float), np.array([wrap])))
 

@@ -60,10 +60,8 @@ class LinearPlant(Block):
         self._s = np.einsum("...ij,...j->...i", self.transition(h), s)
         return self._outputs()
 
-    def kernel(self, h: float) -> kernels.Kernel | None:
+    def kernel(self, h: float) -> kernels.Kernel:
         """The compiled step (:func:`_step_kernel`): ``s_{k+1} = expm(M h) s_k``, ``y = C s``."""
-        if not kernels.ENABLED:
-            return None
         self._s = np.ascontiguousarray(self._s)
         return kernels.Kernel(_step_kernel, (self._s, np.ascontiguousarray(self.transition(h)),
                                              np.ascontiguousarray(self._C), np.empty(self._s.shape[1])))
