@@ -24,7 +24,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'bag_recorder = mr_bringup.recorder_node:main'
+            'bag_recorder = mr_bringup.recorder_node:main',
+            'graph_container = mr_bringup.container:main',
         ],
     },
 )

@@ -131,7 +131,7 @@ class HilsBridgeNode(LifecycleNodeMixin, BlockNode):
 
     def _stop_io(self, reason: str) -> None:
         self.enabled = False
-        self.started = False
+        self.pause()
         self.block.enter_safe(reason)
         self._safe_exchange()
         self.get_logger().info(f"{reason}: rig in its safe state")
@@ -159,21 +159,23 @@ class HilsBridgeNode(LifecycleNodeMixin, BlockNode):
     # ----------------------------------------------------------------- stepping and safety
     def filter_inputs(self, values):
         if self.mode == "realtime" and CURRENT in values:
-            if self.watchdog.check(self.arrival[CURRENT], self._t_start, time.monotonic(), self.get_logger()):
+            if self.watchdog.check(self.input_age(CURRENT), self.emit_event):
                 values[CURRENT] = self.watchdog.failsafe
         return values
 
-    def _step(self, values) -> None:
+    def step_block(self, inputs):
         try:
-            super()._step(values)
-            self._last_exchange = time.monotonic()
+            out = super().step_block(inputs)
         except BackendError as exc:
             self._on_fault(str(exc))
+            return None
+        self._last_exchange = time.monotonic()
+        return out
 
     def _safe_exchange(self) -> None:
         """One exchange in the safe state now, so the rig is told without waiting for a step."""
         try:
-            self.block.step({t: self.last[t] for t in self.block_cls.INPUTS}, self.h)
+            self.block.step({t: self.held[t] for t in self.block_cls.INPUTS}, self.h)
         except BackendError as exc:
             self.get_logger().error(f"could not command the safe state: {exc}")
 
@@ -183,18 +185,18 @@ class HilsBridgeNode(LifecycleNodeMixin, BlockNode):
         if self.mode == "lockstep":
             self.block.enter_safe(reason)
             self._safe_exchange()
-            self._fail(f"rig I/O fault: {reason}")
+            self.fail(f"rig I/O fault: {reason}")
         else:
             self.trigger_deactivate()
 
     def _watch(self) -> None:
         """Realtime: no exchange for a watchdog period -> hold the rig in its safe state."""
-        if not (self.enabled and self.started) or self.block is None:
+        if not (self.enabled and self.running) or self.block is None:
             return
         idle = time.monotonic() - self._last_exchange
         if idle > self.watchdog.period_s and self.block.safe_reason is None:
-            self.get_logger().error(f"no exchange for {idle * 1e3:.1f} ms (> {self.watchdog.period_s * 1e3:.1f} ms): "
-                                    "inputs stopped; rig to its safe state")
+            self.emit_event("safe_state", f"no exchange for {idle * 1e3:.1f} ms (> {self.watchdog.period_s * 1e3:.1f} "
+                            "ms): inputs stopped; rig to its safe state", 2)
             self.block.enter_safe("inputs stopped")
             self._safe_exchange()
         elif idle <= self.watchdog.period_s and self.block.safe_reason == "inputs stopped":
@@ -207,7 +209,7 @@ class HilsBridgeNode(LifecycleNodeMixin, BlockNode):
         self.block.emergency_stop()
         self._safe_exchange()
         x, i = self.block.measured["displacement"][0], self.block.i_prev[0]
-        self.get_logger().error("EMERGENCY STOP: rig latched in its safe state")
+        self.emit_event("estop", "EMERGENCY STOP: rig latched in its safe state", 2)
         response.success = True
         response.message = (f"emergency stop latched: rig holding at {x * 1e3:.2f} mm, {i:.3f} A; "
                             "deactivate and activate to clear")

@@ -4,12 +4,14 @@
 """
 
 from landing_impact.models import MODELS
-from mr_core.node_runtime import BlockNode, run
+from mr_core.host import run
+from mr_core.node_runtime import BlockNode
+from mr_core.schedule import Role
 
 
 class DropTestNode(BlockNode):
     MODELS = MODELS
-    ROLE = "pacer"
+    ROLE = Role.PACER
 
 
 def main(args=None):

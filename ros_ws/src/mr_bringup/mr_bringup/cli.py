@@ -54,13 +54,26 @@ def cmd_run(args) -> dict:
     from mr_bringup.runner import run_graph
 
     scenario = load_scenario(args.scenario, mode=args.mode, duration=args.duration)
+    scenario = scenario.with_process(args.process, args.own_process or ())
     bag = pathlib.Path(args.bag) if args.bag else _default_bag(scenario.name, "run")
     run = run_graph(scenario, bag, storage=args.storage, log=_progress)
     result = analyze_bag(run.bag, skip_s=scenario.skip_s, plots=not args.no_plots)
     result["wall_s"] = run.wall_s
+    result["process"] = scenario.process
     if scenario.mode == "realtime":
         result["events"] = run.events
+        result["schedule"] = schedule_report(scenario, run.summaries)
     return result
+
+
+def schedule_report(scenario, summaries: dict) -> dict:
+    """The realtime pacer's schedule figures (``late``, ``caught_up``, ``skipped``, ``steps_due``,
+    ``deadline_miss_rate`` = skipped / due, start lateness) and every node's step CPU."""
+    pacer = next(n for n, spec in scenario.nodes.items() if spec.role == "pacer")
+    s = summaries.get(pacer, {})
+    keys = ("steps_due", "steps_run", "late", "caught_up", "skipped", "deadline_miss_rate", "start_lateness_ms")
+    return {**{k: s[k] for k in keys if k in s},
+            "step_cpu_us": {n: v["step_cpu_us"] for n, v in summaries.items() if "step_cpu_us" in v}}
 
 
 def cmd_sim(args) -> dict:
@@ -217,7 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", default="runs/demo", help="output directory (replaced; default runs/demo)")
     sp.add_argument("--duration", type=float, default=None, help="override the scenarios' duration [s]")
 
-    for name, func, text in (("run", cmd_run, "run a scenario as a ROS 2 graph (one process per node), "
+    for name, func, text in (("run", cmd_run, "run a scenario as a ROS 2 graph (composed or one process per node), "
                               "record a bag, print metrics"),
                              ("sim", cmd_sim, "run a scenario on the offline engine (same blocks and "
                               "schedule as the graph); same metrics and bag format")):
@@ -225,6 +238,11 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("scenario", help="shipped scenario name (see 'mrs list') or path to a .yaml file")
         if name == "run":
             sp.add_argument("--mode", choices=("lockstep", "realtime"), help="override the clock mode")
+            sp.add_argument("--process", choices=("composed", "per-node"),
+                            help="process layout (DESIGN 4): every node in one graph container (the default) or one "
+                            "process per node; overrides graph.process")
+            sp.add_argument("--own-process", action="append", metavar="NODE",
+                            help="composed, but NODE in a process of its own (repeatable)")
         else:
             sp.add_argument("--backend", choices=("auto", "numpy"), default="auto",
                             help="auto: the compiled loop where every block has a kernel (default); numpy: the "

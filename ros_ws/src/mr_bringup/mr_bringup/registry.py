@@ -25,17 +25,24 @@ class NodeKind:
     models: dict[str, type[Block]]
     node_params: tuple[ParamSpec, ...] = ()
     lifecycle: bool = False  # a managed node: the runner starts it with autostart
+    node_class: str = ""  # "module:Class" of the node, for the graph container
 
 
 #: Scenario section name -> node kind.  The section name is also the ROS node name.
 NODE_KINDS = {
-    "road": NodeKind("road_profile", "road_node", "source", ROAD_MODELS),
-    "plant": NodeKind("suspension_plant", "plant_node", "pacer", PLANT_MODELS),
-    "damper": NodeKind("mr_damper_model", "mr_damper_node", "element", DAMPER_MODELS, DAMPER_NODE_PARAMS),
-    "controller": NodeKind("mr_controllers", "controller_node", "element", CONTROLLER_MODELS),
-    "drop_test": NodeKind("landing_impact", "drop_test_node", "pacer", DROP_MODELS),
-    "strut": NodeKind("mr_damper_model", "strut_node", "element", STRUT_MODELS),
-    "strut_controller": NodeKind("mr_controllers", "yield_controller_node", "element", YIELD_MODELS),
+    "road": NodeKind("road_profile", "road_node", "source", ROAD_MODELS, node_class="road_profile.road_node:RoadNode"),
+    "plant": NodeKind("suspension_plant", "plant_node", "pacer", PLANT_MODELS,
+                      node_class="suspension_plant.plant_node:PlantNode"),
+    "damper": NodeKind("mr_damper_model", "mr_damper_node", "element", DAMPER_MODELS, DAMPER_NODE_PARAMS,
+                       node_class="mr_damper_model.damper_node:DamperNode"),
+    "controller": NodeKind("mr_controllers", "controller_node", "element", CONTROLLER_MODELS,
+                           node_class="mr_controllers.controller_node:ControllerNode"),
+    "drop_test": NodeKind("landing_impact", "drop_test_node", "pacer", DROP_MODELS,
+                          node_class="landing_impact.drop_test_node:DropTestNode"),
+    "strut": NodeKind("mr_damper_model", "strut_node", "element", STRUT_MODELS,
+                      node_class="mr_damper_model.strut_node:StrutNode"),
+    "strut_controller": NodeKind("mr_controllers", "yield_controller_node", "element", YIELD_MODELS,
+                                 node_class="mr_controllers.yield_controller_node:YieldControllerNode"),
 }
 
 #: Drop-in replacements: (section, "package/executable") -> the node kind that executable is.
@@ -43,5 +50,6 @@ NODE_KINDS = {
 #: the simulated damper for the rig with one line, ``graph.nodes.damper``.
 ALTERNATIVES = {
     ("damper", "hils_bridge/hils_bridge_node"): NodeKind("hils_bridge", "hils_bridge_node", "element", BRIDGE_MODELS,
-                                                          BRIDGE_NODE_PARAMS, lifecycle=True),
+                                                          BRIDGE_NODE_PARAMS, lifecycle=True,
+                                                          node_class="hils_bridge.bridge_node:HilsBridgeNode"),
 }

@@ -1,15 +1,18 @@
-"""Run a scenario as a ROS 2 graph: one OS process per node, plus the bag recorder.
+"""Run a scenario as a ROS 2 graph: the nodes composed in the graph container, or one process per node.
 
-The runner writes one params file per node, starts the executables that ``colcon build``
-installed (``install/<pkg>/lib/<pkg>/<exe>``, where ``ros2 run`` looks), waits for the plant to
-finish (or any node to fail), lets the recorder complete the bag, then stops every node with
-SIGINT (SIGKILL after a grace period).  In lockstep a node that dies fails the run (the graph
-cannot go on); in realtime it is a fault the graph must survive, as on hardware: the run goes on
-(the damper or bridge watchdog applies its fail-safe current), and the node's death and the safety
-reactions the nodes log (stale inputs, fail-safe, safe state, recovery) are reported as events.
-``MRS_PREFIX_<node>`` in the environment wraps that node's command (``ip netns exec ns``, a container
-runtime), e.g. to put the controller on the far side of a network link.  The ROS_DOMAIN_ID comes from
-the environment when set,
+The runner writes the nodes' params files, starts the executables that ``colcon build`` installed
+(``install/<pkg>/lib/<pkg>/<exe>``, where ``ros2 run`` looks): the graph container
+(``graph_container``, hosting the nodes and the recorder; the default, DESIGN 4) and a process for
+each node that leaves it (``graph.process``, ``--process per-node``, ``MRS_PREFIX_<node>``), waits
+for the pacer to finish (or any node to fail), lets the recorder complete the bag, then stops every
+process with SIGINT (SIGKILL after a grace period).  In lockstep a node that dies fails the run (the
+graph cannot go on); in realtime it is a fault the graph must survive, as on hardware: the run goes
+on (the damper or bridge watchdog applies its fail-safe current), and the process's death and the
+safety reactions the nodes publish on ``/mrs/events`` (stale inputs, fail-safe, safe state,
+recovery; recorded in the bag) are reported as events.  Every node writes its end-of-run figures
+to ``<logs>/<node>.json`` (:attr:`GraphRun.summaries`).  ``MRS_PREFIX_<node>`` in the environment
+wraps that node's command (``ip netns exec ns``, a container runtime), e.g. to put the controller
+on the far side of a network link.  The ROS_DOMAIN_ID comes from the environment when set,
 otherwise a free one is claimed with a lock file; discovery stays on localhost unless
 ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise.  A failed run leaves no bag that looks good: the
 partial bag is renamed ``<bag>.failed``.
@@ -18,9 +21,9 @@ partial bag is renamed ``<bag>.failed``.
 from __future__ import annotations
 
 import fcntl
+import json
 import os
 import pathlib
-import re
 import shlex
 import shutil
 import signal
@@ -42,17 +45,14 @@ class GraphError(RuntimeError):
     """The graph run failed; the message says which node and why."""
 
 
-#: Log lines of the safety reactions reported as run events (realtime).
-EVENT_MARKERS = ("stale for", "fresh again", "fail-safe", "safe state", "EMERGENCY", "recovered")
-
-
 @dataclass
 class GraphRun:
     bag: pathlib.Path
     logs: pathlib.Path
     domain_id: int
     wall_s: float
-    events: list[dict] = field(default_factory=list)  # {"t_s", "node", "event"}, t_s from the start
+    events: list[dict] = field(default_factory=list)  # {"t_s", "node", "kind", "event"}, t_s from the start
+    summaries: dict[str, dict] = field(default_factory=dict)  # node -> its end-of-run figures
 
 
 def install_dir() -> pathlib.Path:
@@ -130,8 +130,9 @@ def _ros_value(v):
     return v
 
 
-def write_params(path: pathlib.Path, node: str, params: dict) -> pathlib.Path:
-    path.write_text(yaml.safe_dump({node: {"ros__parameters": params}}, sort_keys=False))
+def write_params(path: pathlib.Path, nodes: dict[str, dict]) -> pathlib.Path:
+    """A ROS 2 params file with one section per node (each node takes its own by name)."""
+    path.write_text(yaml.safe_dump({n: {"ros__parameters": p} for n, p in nodes.items()}, sort_keys=False))
     return path
 
 
@@ -139,36 +140,50 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
               observe=None) -> GraphRun:
     """Run the scenario's graph and record ``bag``; raise :class:`GraphError` on failure.
 
-    ``observe(pids, elapsed_s)`` is called about once a second while the graph runs, with the pid of
-    every node process (e.g. to sample their memory).
+    The process layout is the scenario's (``graph.process``, :meth:`Scenario.with_process`):
+    composed, the graph container hosts every node (and the recorder) but those given a process
+    of their own (``own_process``, or ``MRS_PREFIX_<node>`` in the environment); per-node, every
+    node and the recorder run their own executables.  ``observe(pids, elapsed_s)`` is called about
+    once a second while the graph runs, with the pid of every process (e.g. to sample memory).
     """
     bag = pathlib.Path(bag)
     if bag.exists():
         raise GraphError(f"bag '{bag}' already exists; choose another --bag or remove it")
     bag.parent.mkdir(parents=True, exist_ok=True)
     domain, lock = claim_domain_id()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED="1")
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     logs = pathlib.Path(tempfile.mkdtemp(prefix=f"mrs-{scenario.name}-"))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED="1", MRS_SUMMARY_DIR=str(logs))
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     peers = peer_counts(scenario, recording=True)
     procs: dict[str, subprocess.Popen] = {}
-    t0 = time.monotonic()
+    t0, wall_t0 = time.monotonic(), time.time()
     try:
         rec_params = {"bag": str(bag), "topics": [topics.absolute(t) for t in scenario.topics()],
                       "mode": scenario.mode, "h": scenario.h, "steps": scenario.steps, "storage": storage}
-        commands = {"recorder": (executable("mr_bringup", "bag_recorder"), rec_params)}
-        for name, spec in scenario.nodes.items():
-            commands[name] = (executable(spec.package, spec.executable), node_parameters(spec, scenario, peers))
-        pfiles = {name: write_params(logs / f"{name}.params.yaml", name, params)
-                  for name, (_, params) in commands.items()}
+        params = {"recorder": rec_params, **{name: node_parameters(spec, scenario, peers)
+                                              for name, spec in scenario.nodes.items()}}
+        pfiles = {name: write_params(logs / f"{name}.params.yaml", {name: p}) for name, p in params.items()}
+        layout = process_layout(scenario, env)
         for node, (package, exe) in scenario.companions.items():  # e.g. the bridge's UDP rig target
             procs[f"{node}.{exe}"] = _spawn(executable(package, exe), ["--params-file", str(pfiles[node])],
                                             logs / f"{node}.{exe}.log", env)
-        for name, (exe, _) in commands.items():
+        if layout[CONTAINER]:
+            hosted = [n for n in layout[CONTAINER] if n != "recorder"]
+            args = [f"{n}={scenario.nodes[n].kind.node_class}" for n in hosted]
+            args += ["--recorder"] if "recorder" in layout[CONTAINER] else []
+            pfile = write_params(logs / "container.params.yaml", {n: params[n] for n in layout[CONTAINER]})
+            procs[CONTAINER] = _spawn(executable("mr_bringup", "graph_container"),
+                                      [*args, "--ros-args", "--params-file", str(pfile)], logs / "container.log", env)
+        for name in layout["own"]:
+            exe = (executable("mr_bringup", "bag_recorder") if name == "recorder"
+                   else executable(scenario.nodes[name].package, scenario.nodes[name].executable))
             procs[name] = _spawn(exe, ["--ros-args", "-r", f"__node:={name}", "--params-file", str(pfiles[name])],
                                  logs / f"{name}.log", env, prefix=shlex.split(env.get(f"MRS_PREFIX_{name}", "")))
-        log(f"graph '{scenario.name}' started: {len(procs)} processes, ROS_DOMAIN_ID={domain}, logs in {logs}")
-        events = _wait(procs, scenario, logs, t0, observe)
+        where = {**{n: CONTAINER for n in layout[CONTAINER]}, **{n: n for n in layout["own"]}}
+        log(f"graph '{scenario.name}' started: {len(procs)} processes ({scenario.process}"
+            + (f", own process: {', '.join(sorted(layout['own']))}" if layout[CONTAINER] and layout["own"] else "")
+            + f"), ROS_DOMAIN_ID={domain}, logs in {logs}")
+        deaths = _wait(procs, where, scenario, logs, t0, observe)
     except BaseException:
         _stop(procs)
         if bag.exists():
@@ -179,12 +194,48 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
     finally:
         if lock is not None:
             lock.close()
+    events = []
     if scenario.mode == "realtime":
-        events = sorted(events + _logged_events(logs, t0, time.time() - (time.monotonic() - t0)),
-                        key=lambda e: e["t_s"])
+        events = sorted(deaths + bag_events(bag, wall_t0), key=lambda e: e["t_s"])
         for e in events:
             log(f"event at {e['t_s']:.3f} s: {e['node']}: {e['event']}")
-    return GraphRun(bag=bag, logs=logs, domain_id=domain, wall_s=time.monotonic() - t0, events=events)
+    return GraphRun(bag=bag, logs=logs, domain_id=domain, wall_s=time.monotonic() - t0, events=events,
+                    summaries=read_summaries(logs))
+
+
+CONTAINER = "container"
+
+
+def process_layout(scenario: Scenario, env: dict) -> dict[str, list[str]]:
+    """Which nodes (and the recorder) the container hosts, and which run in processes of their own."""
+    names = [*scenario.nodes, "recorder"]
+    if scenario.process == "per-node":
+        return {CONTAINER: [], "own": names}
+    own = [n for n in names if n in scenario.own_process or env.get(f"MRS_PREFIX_{n}")]
+    return {CONTAINER: [n for n in names if n not in own], "own": own}
+
+
+def read_summaries(logs: pathlib.Path) -> dict[str, dict]:
+    """Every node's end-of-run figures (``<node>.json``, written by the node on exit)."""
+    return {p.stem: json.loads(p.read_text()) for p in sorted(logs.glob("*.json"))}
+
+
+def bag_events(bag: pathlib.Path, wall_t0: float) -> list[dict]:
+    """The run events the nodes published on ``/mrs/events`` (recorded in the bag), t_s from the start."""
+    from rosbags.rosbag2 import Reader
+
+    from mr_analysis.bags import TYPESTORE
+
+    events = []
+    with Reader(bag) as reader:
+        conns = [c for c in reader.connections if c.topic == topics.EVENTS_TOPIC]
+        for conn, _t, raw in reader.messages(connections=conns):
+            for status in TYPESTORE.deserialize_cdr(raw, conn.msgtype).status:
+                values = {kv.key: kv.value for kv in status.values}
+                t_ns = int(values.get("wall_time_ns", 0))
+                events.append({"t_s": t_ns * 1e-9 - wall_t0, "node": status.name, "kind": status.hardware_id,
+                               "event": status.message})
+    return events
 
 
 def _spawn(exe: pathlib.Path, args: list[str], log: pathlib.Path, env: dict, prefix=()) -> subprocess.Popen:
@@ -193,10 +244,11 @@ def _spawn(exe: pathlib.Path, args: list[str], log: pathlib.Path, env: dict, pre
                             start_new_session=True)
 
 
-def _wait(procs: dict[str, subprocess.Popen], scenario: Scenario, logs: pathlib.Path, t0: float,
-          observe=None) -> list[dict]:
+def _wait(procs: dict[str, subprocess.Popen], where: dict[str, str], scenario: Scenario, logs: pathlib.Path,
+          t0: float, observe=None) -> list[dict]:
     """Until the pacer finishes; lockstep: any death fails the run; realtime: deaths become events."""
-    pacer = next(name for name, spec in scenario.nodes.items() if spec.role == "pacer")
+    pacer = where[next(name for name, spec in scenario.nodes.items() if spec.role == "pacer")]
+    recorder = where["recorder"]
     budget = 60.0 + scenario.duration * (20.0 if scenario.mode == "lockstep" else 2.0)
     deadline = time.monotonic() + budget
     events: list[dict] = []
@@ -210,86 +262,65 @@ def _wait(procs: dict[str, subprocess.Popen], scenario: Scenario, logs: pathlib.
             try:
                 _check_alive(procs, logs, exclude=(pacer,))
             except GraphError as exc:
-                raise GraphError(_with_stall_diagnosis(str(exc), logs)) from None
+                raise GraphError(_with_stall_diagnosis(str(exc), procs, scenario, logs)) from None
         else:
             for name, p in procs.items():
-                if name not in dead | {pacer, "recorder"} and p.poll() not in (None, 0):  # 0: a source that ended
+                if name not in dead | {pacer, recorder} and p.poll() not in (None, 0):  # 0: a source that ended
                     dead.add(name)
                     how = f"killed by signal {-p.returncode}" if p.returncode < 0 else f"exited with {p.returncode}"
-                    events.append({"t_s": time.monotonic() - t0, "node": name, "event": f"process {how}"})
-        if procs["recorder"].poll() not in (None, 0):
-            raise GraphError(_failure("recorder", procs["recorder"].returncode, logs))
+                    events.append({"t_s": time.monotonic() - t0, "node": name, "kind": "death",
+                                   "event": f"process {how}"})
+        if procs[recorder].poll() not in (None, 0):
+            raise GraphError(_failure(recorder, procs[recorder].returncode, logs))
         if time.monotonic() > deadline:
             raise GraphError(f"the run did not finish within {budget:.0f} s; logs in {logs}")
         time.sleep(0.05)
     if procs[pacer].returncode != 0:
         message = _failure(pacer, procs[pacer].returncode, logs)
-        raise GraphError(_with_stall_diagnosis(message, logs) if scenario.mode == "lockstep" else message)
-    rec = procs["recorder"]
-    if scenario.mode == "lockstep":
-        try:  # the recorder stops itself once it holds every step; if the plant ended early, stop it
-            rec.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:
-            rec.send_signal(signal.SIGINT)
-    else:  # "the run is over": the recorder finishes once it has worked off its backlog
-        rec.send_signal(signal.SIGUSR1)
+        raise GraphError(_with_stall_diagnosis(message, procs, scenario, logs) if scenario.mode == "lockstep"
+                         else message)
+    rec = procs[recorder]
+    if rec is not procs[pacer]:
+        if scenario.mode == "lockstep":
+            try:  # the recorder stops itself once it holds every step; if the plant ended early, stop it
+                rec.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                rec.send_signal(signal.SIGINT)
+        else:  # "the run is over": the recorder finishes once it has worked off its backlog
+            rec.send_signal(signal.SIGUSR1)
+            try:
+                rec.wait(timeout=20.0)
+            except subprocess.TimeoutExpired:
+                rec.send_signal(signal.SIGINT)
         try:
-            rec.wait(timeout=20.0)
+            rec.wait(timeout=30.0)
         except subprocess.TimeoutExpired:
-            rec.send_signal(signal.SIGINT)
-    try:
-        rec.wait(timeout=30.0)
-    except subprocess.TimeoutExpired:
-        raise GraphError(f"the recorder did not complete the bag within 30 s; logs in {logs}") from None
-    if rec.returncode != 0:
-        raise GraphError(_failure("recorder", rec.returncode, logs))
-    _check_alive(procs, logs, exclude=(pacer, "recorder", *dead))
+            raise GraphError(f"the recorder did not complete the bag within 30 s; logs in {logs}") from None
+        if rec.returncode != 0:
+            raise GraphError(_failure(recorder, rec.returncode, logs))
+    _check_alive(procs, logs, exclude=(pacer, recorder, *dead))
     _stop(procs)
     return events
 
 
-STALL = re.compile(r"\[(\w+)\]: step (\d+) did not complete within ([0-9.]+) s: no message on (.+)$")
-
-
-def _with_stall_diagnosis(message: str, logs: pathlib.Path) -> str:
+def _with_stall_diagnosis(message: str, procs, scenario: Scenario, logs: pathlib.Path) -> str:
     """A lockstep step timed out: name the node that stopped answering, not only the ones that waited.
 
-    Every waiting node logs the topics it lacks and their publishers; the publisher that is waited
-    on but is not itself waiting is where the graph stopped.
+    Every node writes the inputs it still waits for into its summary on exit; the publisher that is
+    waited on but is not itself waiting is where the graph stopped.
     """
-    time.sleep(1.0)  # the other waiting nodes time out within the same moment
-    waits = {}
-    for path in logs.glob("*.log"):
-        for line in path.read_text(errors="replace").splitlines():
-            m = STALL.search(line)
-            if m:
-                waits[m.group(1)] = (int(m.group(2)), re.findall(r"'([^']+)' from ([\w, ]+)", m.group(4)))
-    waited_on = {pub.strip(): topic for _, lacks in waits.values() for topic, pubs in lacks
-                 for pub in pubs.split(",") if pub.strip()}
+    _stop(procs)  # every node exits and writes its summary (a stopped one is killed after the grace period)
+    publisher = {t: n for n, spec in scenario.nodes.items() for t in spec.block_cls.OUTPUTS}
+    waits = {n: (s["steps"], s["waiting"]) for n, s in read_summaries(logs).items() if s.get("waiting")}
+    waited_on = {publisher[t]: t for _, lacks in waits.values() for t in lacks if t in publisher}
     roots = sorted(set(waited_on) - set(waits))
     if not roots:
         return message
-    chain = "; ".join(f"'{n}' waited at step {k} for " + ", ".join(f"'{t}' from {p}" for t, p in lacks)
+    chain = "; ".join(f"'{n}' waited at step {k} for " + ", ".join(f"'{t}' from {publisher.get(t, '?')}"
+                                                                  for t in lacks)
                       for n, (k, lacks) in sorted(waits.items()))
     root = ", ".join(f"'{r}' (nothing on '{waited_on[r]}')" for r in roots)
     return f"lockstep run stalled: node {root} stopped answering; {chain}. {message}"
-
-
-def _logged_events(logs: pathlib.Path, t0: float, wall_t0: float) -> list[dict]:
-    """The safety reactions the nodes logged (rclpy log lines carry wall-clock stamps)."""
-    events = []
-    for path in sorted(logs.glob("*.log")):
-        for line in path.read_text(errors="replace").splitlines():
-            if not any(m in line for m in EVENT_MARKERS) or not line.startswith("["):
-                continue
-            parts = line.split("] ", 2)  # [LEVEL] [stamp] [node]: text
-            try:
-                stamp = float(parts[1].lstrip("["))
-                text = parts[2].split("]: ", 1)[1]
-            except (IndexError, ValueError):
-                continue
-            events.append({"t_s": stamp - wall_t0, "node": path.stem, "event": text.strip()})
-    return events
 
 
 def _check_alive(procs, logs, exclude=()) -> None:

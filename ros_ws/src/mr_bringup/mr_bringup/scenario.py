@@ -12,6 +12,7 @@ graph:
   companions:               # optional: section -> package/executable started beside that node with
     damper: hils_bridge/udp_rig_sim          # its params file (e.g. the UDP rig target of the bridge)
   analysis: {skip_s: 2.0}   # metrics ignore the start-up transient
+  process: composed         # optional (DESIGN 4): composed (default) | per-node | {controller: own, ...}
 road:
   ros__parameters: {model: psd, profile: motorway}
 plant:
@@ -19,7 +20,8 @@ plant:
 ...
 ```
 
-The same file drives ``mrs run`` (one process per node) and ``mrs sim`` (the offline engine).
+The same file drives ``mrs run`` (the ROS graph, composed in one container or one process per node)
+and ``mrs sim`` (the offline engine).
 Loading validates everything first: a bad file raises :class:`ScenarioError` naming the file,
 the key, the bad value and what is allowed, and nothing is run.
 """
@@ -36,8 +38,9 @@ from mr_bringup.registry import ALTERNATIVES, NODE_KINDS, NodeKind
 from mr_core.block import Block, ParameterError, resolve_params
 
 SCENARIO_DIR = pathlib.Path(__file__).resolve().parent.parent / "config" / "scenarios"
-GRAPH_KEYS = {"description", "mode", "h", "duration", "seed", "nodes", "companions", "analysis"}
+GRAPH_KEYS = {"description", "mode", "h", "duration", "seed", "nodes", "companions", "analysis", "process"}
 MODES = ("lockstep", "realtime")
+PROCESS_LAYOUTS = ("composed", "per-node")
 
 
 class ScenarioError(ValueError):
@@ -75,6 +78,12 @@ class Scenario:
     description: str = ""
     analysis: dict = field(default_factory=dict)
     companions: dict[str, tuple[str, str]] = field(default_factory=dict)  # section -> (package, executable)
+    process: str = "composed"  # DESIGN 4: "composed" (one container) or "per-node"
+    own_process: frozenset = frozenset()  # nodes that leave the container for a process of their own
+
+    def with_process(self, process: str | None = None, own=()) -> Scenario:
+        """A copy with another process layout (``--process``, ``--own-process``)."""
+        return replace(self, process=process or self.process, own_process=self.own_process | set(own))
 
     @property
     def steps(self) -> int:
@@ -180,9 +189,21 @@ def parse_scenario(doc: dict, path: pathlib.Path, mode=None, duration=None) -> S
     if not isinstance(companions, dict) or set(companions) - set(nodes):
         raise ScenarioError(f"{where}.companions: a mapping from node sections ({', '.join(nodes)}) to "
                             "'package/executable'")
+    process, own = _process_layout(graph.get("process", "composed"), nodes, f"{where}.process")
     return Scenario(name=path.stem, path=path, mode=mode, h=h, duration=duration, nodes=nodes,
-                    description=str(graph.get("description", "")), analysis=analysis,
+                    description=str(graph.get("description", "")), analysis=analysis, process=process,
+                    own_process=own,
                     companions={n: _executable(e, f"{where}.companions.{n}") for n, e in companions.items()})
+
+
+def _process_layout(value, nodes, where) -> tuple[str, frozenset]:
+    """``graph.process``: "composed", "per-node", or a mapping node -> "own" | "composed" (the rest composed)."""
+    if value in PROCESS_LAYOUTS:
+        return value, frozenset()
+    if isinstance(value, dict) and set(value) <= set(nodes) and set(value.values()) <= {"own", "composed"}:
+        return "composed", frozenset(n for n, v in value.items() if v == "own")
+    raise ScenarioError(f"{where} = {value!r} is invalid; allowed: {' or '.join(PROCESS_LAYOUTS)}, or a mapping from "
+                        f"node sections ({', '.join(nodes)}) to 'own' or 'composed'")
 
 
 def _check_topology(nodes: dict[str, NodeSpec], path) -> None:

@@ -6,7 +6,8 @@ Gains and the strategy can be changed while running::
 """
 
 from mr_controllers.models import MODELS
-from mr_core.node_runtime import BlockNode, run
+from mr_core.host import run
+from mr_core.node_runtime import BlockNode
 
 
 class ControllerNode(BlockNode):

@@ -4,7 +4,8 @@
 """
 
 from mr_controllers.models import YIELD_MODELS
-from mr_core.node_runtime import BlockNode, run
+from mr_core.host import run
+from mr_core.node_runtime import BlockNode
 
 
 class YieldControllerNode(BlockNode):

@@ -178,6 +178,12 @@ class Block:
     def step(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
         raise NotImplementedError
 
+    def skip(self, n: int, h: float) -> None:
+        """Advance ``n`` steps whose outputs nobody sees: a source's record jumps with a realtime schedule
+        that skipped steps (same step index).  The default steps ``n`` times; record sources jump."""
+        for _ in range(n):
+            self.step({}, h)
+
     def kernel(self, h: float):
         """The compiled twin of :meth:`step` for the step ``h`` (a :class:`mr_core.kernels.Kernel`), or
         ``None`` when the block has none; the engine asks only when kernels are enabled."""

@@ -23,8 +23,9 @@ def msg_class(topic: str):
 
 
 def qos(mode: str) -> QoSProfile:
-    """Lockstep: reliable keep-all (DESIGN 4).  Realtime: reliable, a bounded queue of one second at 1 kHz
-    (deep enough that a subscriber's scheduling hiccup, e.g. the recorder writing a chunk, drops nothing)."""
+    """Publishers, and the recorder's subscriptions.  Lockstep: reliable keep-all (DESIGN 4).  Realtime:
+    reliable, a bounded queue of one second at 1 kHz (deep enough that the recorder misses nothing while it
+    is busy; a control-path subscriber keeps only its freshest sample, :func:`subscription_qos`)."""
     if mode == "lockstep":
         return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
@@ -32,11 +33,49 @@ def qos(mode: str) -> QoSProfile:
                       durability=DurabilityPolicy.VOLATILE)
 
 
+def subscription_qos(mode: str) -> QoSProfile:
+    """A block node's input subscriptions.  Lockstep: keep-all (the k-th message is step k).  Realtime: the
+    freshest sample only (depth 1): a node that was held up never works through a queue of old commands."""
+    if mode == "lockstep":
+        return qos(mode)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def latched_qos(depth: int = 1) -> QoSProfile:
+    """Reliable, transient local: a late subscriber still gets the last ``depth`` samples (schedule, events)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
 def to_value(msg) -> float:
-    """The float a contract message carries."""
+    """The float a contract message carries (a Clock: its time in seconds)."""
     if isinstance(msg, WrenchStamped):
         return msg.wrench.force.z
+    if isinstance(msg, Clock):
+        return msg.clock.sec + msg.clock.nanosec * 1e-9
     return msg.data
+
+
+def source_ns(msg, lockstep: bool) -> int | None:
+    """The wall time [ns] the source stamped a sample with, where the message says it: a realtime
+    WrenchStamped's header, a Clock's time; None otherwise (the receiver takes the arrival time)."""
+    if isinstance(msg, Clock):
+        return msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+    if isinstance(msg, WrenchStamped) and not lockstep:
+        return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    return None
+
+
+def fill_msg(msg, value: float, stamp_ns: int, frame_id: str):
+    """Put ``value`` (and, with a header, the stamp and frame) into a reused message."""
+    if isinstance(msg, WrenchStamped):
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        msg.header.frame_id = frame_id
+        msg.wrench.force.z = value
+    else:
+        msg.data = value
+    return msg
 
 
 def stamp(t: float):

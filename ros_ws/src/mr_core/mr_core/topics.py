@@ -42,14 +42,19 @@ TOPICS = {
 
 CLOCK_TOPIC = "/clock"
 DIAGNOSTICS_TOPIC = "/diagnostics"
+#: run events of every node (stale inputs, fail-safe, recovery): diagnostic_msgs/DiagnosticArray, one
+#: status per event (name: node, hardware_id: kind, message: text), reliable, transient local
+EVENTS_TOPIC = "/mrs/events"
+#: the realtime schedule's t0 (rosgraph_msgs/Clock, wall clock), published by the pacer, transient local
+SCHEDULE_TOPIC = "/mrs/schedule"
 
 
 def msg_type(topic: str) -> str:
     """The message type string of a contract topic (with or without a leading slash)."""
     name = topic.lstrip("/")
-    if topic == CLOCK_TOPIC:
+    if topic in (CLOCK_TOPIC, SCHEDULE_TOPIC):
         return CLOCK
-    if topic == DIAGNOSTICS_TOPIC:
+    if topic in (DIAGNOSTICS_TOPIC, EVENTS_TOPIC):
         return DIAGNOSTICS
     try:
         return TOPICS[name][0]

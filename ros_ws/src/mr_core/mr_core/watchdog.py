@@ -1,9 +1,11 @@
 """Command watchdog (DESIGN 7): a fail-safe value replaces a command that has gone stale.
 
-Pure logic, no rclpy: the caller passes monotonic times and a logger.  A command is stale when
-its age (now minus its last arrival, or minus the start of the run if none has arrived yet)
-exceeds ``period_s``.  Each trip is recorded with the age at which it was detected, so the
-fail-safe latency (age at trip minus the period) can be measured and reported.
+Pure logic, no rclpy: the caller passes the command's age and an event sink.  A command is
+stale when its age (the time since its source stamped it, or since the start of the run if
+none has come yet) exceeds ``period_s``; so no command older than the period is ever applied.
+Each trip is recorded with the age at which it was detected, so the fail-safe latency (age at
+trip minus the period) can be measured and reported, and the oldest command ever applied is
+kept (``applied_age_max_s``).
 """
 
 from __future__ import annotations
@@ -31,20 +33,24 @@ class CommandWatchdog:
     stale: bool = False
     trips: int = 0
     trip_ages_s: list[float] = field(default_factory=list)
+    applied_age_max_s: float = 0.0
 
-    def check(self, arrived: float | None, started: float, now: float, logger) -> bool:
-        """Update and return the stale state for a command last received at ``arrived``."""
-        age = now - (arrived if arrived is not None else started)
+    def check(self, age: float, emit) -> bool:
+        """Update and return the stale state for a command of age ``age`` [s]; ``emit(kind, text, level)``
+        reports the transitions (level 2 error, 1 warning)."""
         if age > self.period_s:
             if not self.stale:
                 self.stale = True
                 self.trips += 1
                 self.trip_ages_s.append(age)
-                logger.error(f"'{self.topic}' stale for {age * 1e3:.1f} ms (> {self.period_s * 1e3:.1f} ms): "
-                             f"applying fail-safe current {self.failsafe} A")
-        elif self.stale:
-            self.stale = False
-            logger.warning(f"'{self.topic}' fresh again: commanded current restored")
+                emit("failsafe", f"'{self.topic}' stale for {age * 1e3:.1f} ms (> {self.period_s * 1e3:.1f} ms): "
+                     f"applying fail-safe current {self.failsafe} A", 2)
+        else:
+            self.applied_age_max_s = max(self.applied_age_max_s, age)
+            if self.stale:
+                self.stale = False
+                emit("recovered", f"'{self.topic}' fresh again (command {age * 1e3:.1f} ms old): commanded current "
+                     "restored", 1)
         return self.stale
 
     def warning(self) -> str | None:
@@ -54,4 +60,5 @@ class CommandWatchdog:
     def diagnostics(self) -> dict[str, str]:
         last = f"{self.trip_ages_s[-1] * 1e3:.2f}" if self.trip_ages_s else ""
         return {"failsafe_active": str(self.stale), "failsafe_events": str(self.trips),
+                "applied_command_age_max_ms": f"{self.applied_age_max_s * 1e3:.3f}",
                 "watchdog_period_ms": f"{self.period_s * 1e3:.1f}", "watchdog_last_trip_age_ms": last}

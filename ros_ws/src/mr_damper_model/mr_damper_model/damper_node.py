@@ -1,15 +1,15 @@
 """MR damper node: damper motion and current command in, damper force out.
 
 In realtime mode a watchdog applies ``failsafe_current`` when the current command is older than
-``watchdog.period_s`` (DESIGN 7), reports it, and returns to the commanded current as soon as
-commands arrive again.
+``watchdog.period_s`` (DESIGN 7; its age is the time since its source stamped it, so a command
+that waited in a queue is judged by its true age), reports it on ``/mrs/events``, and returns to
+the commanded current as soon as fresh commands arrive again.
 """
-
-import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 
-from mr_core.node_runtime import BlockNode, run
+from mr_core.host import run
+from mr_core.node_runtime import BlockNode
 from mr_core.watchdog import CommandWatchdog
 from mr_damper_model.models import MODELS, NODE_PARAMS
 
@@ -28,17 +28,20 @@ class DamperNode(BlockNode):
     def filter_inputs(self, values):
         if self.mode != "realtime" or CURRENT not in values:
             return values
-        if self.watchdog.check(self.arrival[CURRENT], self._t_start, time.monotonic(), self.get_logger()):
+        if self.watchdog.check(self.input_age(CURRENT), self.emit_event):
             values[CURRENT] = self.watchdog.failsafe
         return values
 
     def health(self):
         level, message = super().health()
         warning = self.watchdog.warning()
-        return (max(level, DiagnosticStatus.WARN), warning) if warning and not self._error else (level, message)
+        return (max(level, DiagnosticStatus.WARN), warning) if warning and not self.error else (level, message)
 
     def diagnostic_values(self):
         return {**super().diagnostic_values(), **self.watchdog.diagnostics()}
+
+    def summary(self):
+        return {**super().summary(), "watchdog": self.watchdog.diagnostics()}
 
 
 def main(args=None):

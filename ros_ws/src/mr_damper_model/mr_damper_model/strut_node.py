@@ -3,7 +3,8 @@
     ros2 run mr_damper_model strut_node --ros-args -p flow_element:=mr_valve -p h:=5e-5
 """
 
-from mr_core.node_runtime import BlockNode, run
+from mr_core.host import run
+from mr_core.node_runtime import BlockNode
 from mr_damper_model.models import STRUT_MODELS
 
 

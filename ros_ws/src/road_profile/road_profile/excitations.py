@@ -197,6 +197,11 @@ class _ClockedSource(Block):
         self._k[0] += 1
         return self._sample(int(self._k[0]))
 
+    def skip(self, n: int, h: float) -> None:
+        """Jump ``n`` samples ahead (the signal at ``t_k`` depends on ``k`` only)."""
+        self._check_step(h)
+        self._k[0] += n
+
     def _check_step(self, h: float) -> None:
         if abs(h - self._dt) > 1e-12 * self._dt:
             raise ValueError(f"{self.NAME}: step h={h!r} s differs from the sample time dt={self._dt!r} s")

@@ -229,6 +229,11 @@ class PsdRoad(Block):
         self._k[0] = (self._k[0] + 1) % self._records[0].shape[0]
         return self._sample()
 
+    def skip(self, n: int, h: float) -> None:
+        """Jump ``n`` samples ahead in the record."""
+        self._check_step(h)
+        self._k[0] = (self._k[0] + n) % self._records[0].shape[0]
+
     def kernel(self, h: float) -> kernels.Kernel:
         """The compiled step (:func:`road_profile.replay.replay_kernel`): the next sample of the record."""
         self._check_step(h)

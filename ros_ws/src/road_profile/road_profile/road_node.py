@@ -3,13 +3,15 @@
     ros2 run road_profile road_node --ros-args -p profile:=motorway -p seed:=1
 """
 
-from mr_core.node_runtime import BlockNode, run
+from mr_core.host import run
+from mr_core.node_runtime import BlockNode
+from mr_core.schedule import Role
 from road_profile.models import MODELS
 
 
 class RoadNode(BlockNode):
     MODELS = MODELS
-    ROLE = "source"
+    ROLE = Role.SOURCE
 
 
 def main(args=None):

@@ -1,0 +1,128 @@
+"""The process host: one executor, one thread, any set of the graph's nodes (DESIGN 4).
+
+Every block node runs under a host, whether alone (``ros2 run`` of its own executable) or
+composed with others in the graph container (``mr_bringup graph_container``).  The host loop is
+that of ros2_control's controller manager: sleep until the absolute time of the next step of
+the wall-clock schedule, run the steps that are due (pacer and sources), deliver what they
+published in-process, and in between let the executor serve DDS (inputs from other processes,
+parameter services, timers)::
+
+    while running:
+        drain the intra-process queue
+        if a realtime step is due: tick the sources, then the pacer; drain
+        else: executor.spin_once(until the next step is due)
+
+A periodic rclpy timer is not used as the clock: measured here it loses ticks to wake-up jitter
+(docs/performance.md), and a lost tick cannot be told from a late one.  After start-up the
+garbage collector's long-lived objects are frozen (``gc.freeze``); young-generation collection
+stays on, so memory does not grow.
+"""
+
+from __future__ import annotations
+
+import gc
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+
+from mr_core.block import ParameterError
+from mr_core.intra_process import IntraProcessBus
+from mr_core.node_runtime import SetupError
+from mr_core.schedule import NodeState, Role
+
+#: After this long draining the in-process queue, the executor gets a turn (timers, services, DDS).
+DRAIN_SLICE_S = 0.005
+
+
+def make_executor():
+    """rclpy's EventsExecutor (C++ event queue): several times cheaper per callback than the
+    SingleThreadedExecutor, which ``MRS_EXECUTOR=single`` selects instead."""
+    if os.environ.get("MRS_EXECUTOR", "events") == "single":
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor()
+    from rclpy.experimental import EventsExecutor
+
+    return EventsExecutor()
+
+
+class Host:
+    """Spins ``nodes`` (block nodes and any other rclpy nodes) on one executor with one intra-process bus."""
+
+    def __init__(self, nodes: Sequence, bus: IntraProcessBus, executor=None) -> None:
+        self.nodes = list(nodes)
+        self.bus = bus
+        self.executor = executor or make_executor()
+        for node in self.nodes:
+            self.executor.add_node(node)
+        for node in self.nodes:
+            if hasattr(node, "connect"):
+                node.connect()
+        # sources step before the pacer in each tick, so the plant integrates with the road of this step
+        clocked = [n for n in self.nodes if getattr(n, "realtime_schedule", None) is not None]
+        self.clocked = sorted(clocked, key=lambda n: n.ROLE is Role.PACER)
+        self._frozen = False
+
+    def spin(self, finished: Callable[[], bool]) -> None:
+        """Run until ``finished()`` or the context shuts down (SIGINT, SIGTERM)."""
+        bus, executor, clocked = self.bus, self.executor, self.clocked
+        while rclpy.ok() and not finished():
+            if bus.pending():
+                self._drain()
+            due = self._next_due()
+            now = time.monotonic()
+            if due is not None and now >= due:
+                for node in clocked:
+                    node.tick(now)
+                continue
+            if not self._frozen and self._all_running():
+                gc.collect()
+                gc.freeze()  # start-up objects never again scanned; young collections stay on
+                self._frozen = True
+            timeout = 0.0 if bus.pending() else (min(0.05, due - now) if due is not None else 0.05)
+            executor.spin_once(timeout_sec=timeout)
+
+    def _drain(self) -> None:
+        """Deliver queued samples for up to DRAIN_SLICE_S, then let the executor serve a few events."""
+        bus = self.bus
+        end = time.monotonic() + DRAIN_SLICE_S
+        while bus.pending() and time.monotonic() < end:
+            bus.drain(limit=64)
+        if bus.pending():
+            for _ in range(4):
+                self.executor.spin_once(timeout_sec=0.0)
+
+    def _next_due(self) -> float | None:
+        due = [n.realtime_schedule.next_due() for n in self.clocked
+               if n.running and n.realtime_schedule.started and not n.realtime_schedule.finished]
+        return min(due) if due else None
+
+    def _all_running(self) -> bool:
+        return all(getattr(n, "state", NodeState.RUNNING) is not NodeState.WAITING for n in self.nodes)
+
+
+def run(node_cls, name: str, args=None) -> int:
+    """Entry point of every block node's own executable: the node alone under a host."""
+    rclpy.init(args=args)
+    code = 0
+    node = None
+    try:
+        node = node_cls(name, bus=IntraProcessBus())
+        Host([node], node.bus).spin(node.done.done)
+        code = node.done.result() if node.done.done() else 0
+    except (ParameterError, SetupError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.on_exit()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code
