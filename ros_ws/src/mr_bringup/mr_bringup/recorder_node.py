@@ -4,7 +4,8 @@ In the graph container (the default) the recorder takes the graph's samples in-p
 floats, and serialises them itself (:mod:`mr_core.cdr`, byte for byte what rclpy would); on its
 own (``ros2 run``, or ``--process per-node``) it subscribes over DDS and stores the raw CDR.
 Either way the callbacks only queue ``(topic, log time, bytes)``: a writer thread puts them in
-the bag, so disk writes and compression never run on the executor thread.
+the bag, so disk writes and compression never run on the executor thread, and only while the
+host waits for its next step (:data:`mr_core.host.IDLE`).
 
 lockstep
     The k-th message of each data topic (and of /clock) is logged at sim time k h; messages past
@@ -39,7 +40,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 
 from mr_analysis.bags import BagWriter
-from mr_core import cdr, ros_io, topics
+from mr_core import cdr, host, ros_io, topics
 from mr_core.host import Host
 from mr_core.intra_process import IntraProcessBus
 
@@ -136,7 +137,7 @@ class RecorderNode(Node):
 
     # ----------------------------------------------------------------- writer thread
     def _write_loop(self) -> None:
-        writer, get = self.writer, self._queue.get
+        writer, get, idle = self.writer, self._queue.get, host.IDLE.wait
         flushed = time.monotonic()
         frames = {}
         while True:
@@ -147,6 +148,7 @@ class RecorderNode(Node):
             if item is None:
                 break
             if item:
+                idle(0.05)  # between the host's steps (at most 50 ms later, so the queue cannot grow unbounded)
                 name, t_ns, data, stamp_ns = item
                 if not isinstance(data, bytes):
                     frame = frames.setdefault(name, self.bus.publishers.get(name, ""))

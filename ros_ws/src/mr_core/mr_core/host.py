@@ -3,7 +3,7 @@
 Every block node runs under a host, whether alone (``ros2 run`` of its own executable) or
 composed with others in the graph container (``mr_bringup graph_container``).  The host loop is
 that of ros2_control's controller manager: sleep until the absolute time of the next step of
-the wall-clock schedule, run the steps that are due (pacer and sources), deliver what they
+the wall-clock schedule, run the steps that are due (sources, then the pacer), deliver what they
 published in-process, and in between let the executor serve DDS (inputs from other processes,
 parameter services, timers)::
 
@@ -13,9 +13,11 @@ parameter services, timers)::
         else: executor.spin_once(until the next step is due)
 
 A periodic rclpy timer is not used as the clock: measured here it loses ticks to wake-up jitter
-(docs/performance.md), and a lost tick cannot be told from a late one.  After start-up the
-garbage collector's long-lived objects are frozen (``gc.freeze``); young-generation collection
-stays on, so memory does not grow.
+(docs/performance.md), and a lost tick cannot be told from a late one.  Once the nodes are built
+the garbage collector's long-lived objects are frozen (``gc.freeze``); young-generation collection
+stays on, so memory does not grow.  Background threads (the recorder's bag writer) work while the
+host waits (:data:`IDLE`), never during a step.  Elements (damper, controller) step when their trigger input
+is delivered, within the same tick.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from __future__ import annotations
 import gc
 import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 
@@ -32,10 +35,18 @@ from rclpy.executors import ExternalShutdownException
 from mr_core.block import ParameterError
 from mr_core.intra_process import IntraProcessBus
 from mr_core.node_runtime import SetupError
-from mr_core.schedule import NodeState, Role
+from mr_core.schedule import Role
 
 #: After this long draining the in-process queue, the executor gets a turn (timers, services, DDS).
 DRAIN_SLICE_S = 0.005
+#: Set while the host waits for the next step: background threads of the process (the recorder's bag writer)
+#: do their Python work then, so they never hold the GIL while a step runs.
+IDLE = threading.Event()
+IDLE.set()
+
+#: The host waits on the executor until this long before a step is due, then polls it (measured here: a
+#: 0.7 ms wait in ``spin_once`` returns 0.11 ms late at the median, 0.19 ms at p99).
+WAKE_EARLY_S = 2e-4
 
 
 def make_executor():
@@ -65,7 +76,8 @@ class Host:
         # sources step before the pacer in each tick, so the plant integrates with the road of this step
         clocked = [n for n in self.nodes if getattr(n, "realtime_schedule", None) is not None]
         self.clocked = sorted(clocked, key=lambda n: n.ROLE is Role.PACER)
-        self._frozen = False
+        gc.collect()
+        gc.freeze()  # start-up objects are never scanned again (a full collection here took 125 ms)
 
     def spin(self, finished: Callable[[], bool]) -> None:
         """Run until ``finished()`` or the context shuts down (SIGINT, SIGTERM)."""
@@ -79,12 +91,19 @@ class Host:
                 for node in clocked:
                     node.tick(now)
                 continue
-            if not self._frozen and self._all_running():
-                gc.collect()
-                gc.freeze()  # start-up objects never again scanned; young collections stay on
-                self._frozen = True
-            timeout = 0.0 if bus.pending() else (min(0.05, due - now) if due is not None else 0.05)
-            executor.spin_once(timeout_sec=timeout)
+            if bus.pending():
+                timeout = 0.0
+            elif due is None:
+                timeout = 0.05
+            else:  # wake early and poll the last stretch: a wait overshoots by ~0.1 ms here
+                timeout = min(0.05, max(0.0, due - now - WAKE_EARLY_S))
+            if timeout > 0.0:
+                IDLE.set()
+                executor.spin_once(timeout_sec=timeout)
+                if clocked:
+                    IDLE.clear()
+            else:
+                executor.spin_once(timeout_sec=0.0)
 
     def _drain(self) -> None:
         """Deliver queued samples for up to DRAIN_SLICE_S, then let the executor serve a few events."""
@@ -101,8 +120,6 @@ class Host:
                if n.running and n.realtime_schedule.started and not n.realtime_schedule.finished]
         return min(due) if due else None
 
-    def _all_running(self) -> bool:
-        return all(getattr(n, "state", NodeState.RUNNING) is not NodeState.WAITING for n in self.nodes)
 
 
 def run(node_cls, name: str, args=None) -> int:

@@ -187,7 +187,7 @@ class BlockNode(Node):
     def make_block(self) -> Block | None:
         """The block, reset with the declared parameters (a lifecycle node defers this to configure)."""
         block = self.block_cls()
-        block.reset(self.block_params)
+        self._t0_outputs = block.reset(self.block_params)  # the initial tokens, kept for the start
         return block
 
     @property
@@ -306,7 +306,11 @@ class BlockNode(Node):
         ins = tuple(np.zeros(1) for _ in self.inputs)
         outs = tuple(np.zeros(1) for _ in self.block_cls.OUTPUTS)
         fn = kernel.fn.compiled
-        fn(tuple(np.array(a, copy=True) for a in kernel.state), ins, tuple(np.zeros(1) for _ in outs), self.h)
+        # compile (or load) for exactly these argument types by one step on the real state, then undo it
+        saved = [(a, a.copy()) for a in kernel.state if a.flags.writeable]
+        fn(kernel.state, ins, outs, self.h)
+        for a, copy in saved:
+            a[...] = copy
         self._kernel = (fn, kernel.state, ins, outs)
 
     # ----------------------------------------------------------------- wiring
@@ -533,8 +537,12 @@ class BlockNode(Node):
         self._state = NodeState.RUNNING
         self._t_start = time.monotonic()
         self._last_progress = self._t_start
-        out = {t: np.asarray(v) for t, v in self.block.reset(self.block.params).items()}
-        self._load_kernel()  # on the reset block's state (compiled already: no compilation here)
+        fresh = self.k == 0 and getattr(self, "_t0_outputs", None) is not None
+        out = self._t0_outputs if fresh else self.block.reset(self.block.params)  # a road's reset takes ~30 ms
+        self._t0_outputs = None
+        out = {t: np.asarray(v) for t, v in out.items()}
+        if not fresh:
+            self._load_kernel()  # on the reset block's state (compiled already: no compilation here)
         self._publish(out, time.time_ns())
         sched = self.realtime_schedule
         if self.schedule_pub is not None:  # the pacer owns the schedule; sources take its t0 (_on_schedule)
