@@ -2,19 +2,26 @@
 
 * ``pingpong_roundtrips_per_s``: an rclpy Float64 ping-pong between two processes (reliable QoS, the
   nodes' EventsExecutor), the baseline the lockstep graph is compared with;
+* ``floor_lockstep_steps_per_s``, ``floor_rt_cpu_per_step_us``: the floor probe (bench/floor_probe.py), the
+  rclpy cost of the quarter car's topics and subscriptions with trivial callbacks;
 * ``lockstep_steps_per_s``: the full quarter-car graph (road, plant, damper, controller, recorder) in
-  lockstep, steps per second while stepping, and ``lockstep_vs_pingpong``;
-* ``rt_p50_ms``, ``rt_p99_ms``, ``rt_max_ms``, ``rt_miss_rate``: the realtime 1 kHz quarter-car graph for
-  60 s (the plant's step latency, tick to published, and its missed ticks);
+  lockstep, steps per second while stepping, ``lockstep_vs_pingpong`` and ``lockstep_vs_floor``;
+* ``rt_p50_ms``, ``rt_p99_ms``, ``rt_max_ms`` (the plant's step latency), ``rt_miss_rate`` (skipped / due
+  steps), ``rt_late_rate``, ``rt_skipped``, ``rt_start_lateness_p99_ms``, ``rt_input_age_p999_ms``,
+  ``rt_cpu_per_step_us`` and ``rt_cpu_vs_floor``, ``step_cpu_us_<node>``: the realtime 1 kHz quarter-car
+  graph for 60 s;
 * ``recorder_msgs_per_s``, ``recorder_drops``: what the recorder wrote per second in that run, and what
   it missed.
+
+Every key describes the default, composed process layout; ``per_node_*`` twins the same figures with one
+process per node.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import pathlib
-import re
 import subprocess
 import sys
 import tempfile
@@ -40,7 +47,6 @@ try:
 except Exception:  # SIGTERM from the benchmark: done
     pass
 """
-STAMP = re.compile(r"^\[\w+\] \[([0-9.]+)\]")
 
 
 def pingpong(n: int = 3000) -> float:
@@ -79,16 +85,28 @@ def pingpong(n: int = 3000) -> float:
     return float(np.median(rtt))
 
 
-def _stamp(log: pathlib.Path, text: str) -> float:
-    for line in log.read_text().splitlines():
-        if text in line:
-            return float(STAMP.match(line).group(1))
-    raise RuntimeError(f"'{text}' not in {log}")
+def floor(mode: str, seconds: float) -> dict:
+    """The floor probe (bench/floor_probe.py) in a process of its own, with the recorder's subscriptions."""
+    probe = pathlib.Path(__file__).with_name("floor_probe.py")
+    out = subprocess.run([sys.executable, str(probe), mode, str(seconds), "--recorder"], capture_output=True,
+                         text=True, timeout=seconds + 120, env=os.environ, check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def lockstep_rate(process: str) -> tuple[float, dict]:
+    """Steps per second of the lockstep quarter-car graph with the recorder, while stepping (the pacer's own
+    figure: its steps over the wall time from its start to its last step)."""
+    from mr_bringup.runner import run_graph
+    from mr_bringup.scenario import load_scenario
+
+    scenario = load_scenario("quarter_car_onoff", duration=10.0).with_process(process)
+    bag = pathlib.Path(tempfile.mkdtemp(prefix="mrs-bench-")) / "lockstep"
+    run_ = run_graph(scenario, bag, log=lambda *_: None)
+    plant = run_.summaries["plant"]
+    return plant["steps"] / plant["run_wall_s"], run_.summaries
 
 
 def run(results: dict) -> None:
-    from mr_bringup.runner import run_graph
-    from mr_bringup.scenario import load_scenario
     from mr_bringup.soak import soak
 
     print("ROS graph", file=sys.stderr)
@@ -96,21 +114,40 @@ def run(results: dict) -> None:
     rtt = pingpong()
     report(results, "pingpong_roundtrips_per_s", 1.0 / rtt,
            f"rclpy ping-pong: median round trip {rtt * 1e3:.3f} ms = {1 / rtt:.0f} round trips/s")
-    scenario = load_scenario("quarter_car_onoff", duration=10.0)
-    bag = pathlib.Path(tempfile.mkdtemp(prefix="mrs-bench-")) / "lockstep"
-    run_ = run_graph(scenario, bag, log=lambda *_: None)
-    plant = run_.logs / "plant.log"
-    stepping = _stamp(plant, "finished after") - _stamp(plant, "all peers matched")
-    rate = scenario.steps / stepping
-    report(results, "lockstep_steps_per_s", rate, f"lockstep quarter-car graph: {rate:.0f} steps/s "
-           f"({scenario.steps} steps in {stepping:.1f} s)")
-    report(results, "lockstep_vs_pingpong", rate * rtt, f"lockstep / ping-pong rate = {rate * rtt:.2f}")
-    rt = soak(1.0, bag=bag.with_name("realtime"), log=lambda *_: None)
-    lat = rt["plant_step_latency_ms"]
-    results.update({"rt_p50_ms": lat["p50"], "rt_p99_ms": lat["p99"], "rt_max_ms": lat["max"]})
-    report(results, "rt_miss_rate", rt["deadline_miss_rate"], f"realtime 1 kHz, 60 s: plant step latency p50 "
-           f"{lat['p50']:.3f} p99 {lat['p99']:.3f} max {lat['max']:.2f} ms; missed ticks "
-           f"{rt['deadline_miss_rate'] * 100:.2f} %")
-    per_s = rt["recorded"] / rt["wall_s"]
-    results["recorder_msgs_per_s"] = per_s
-    report(results, "recorder_drops", rt["dropped"], f"recorder: {per_s:.0f} messages/s, {rt['dropped']} dropped")
+    lock_floor, rt_floor = floor("lockstep", 10.0), floor("realtime", 20.0)
+    report(results, "floor_lockstep_steps_per_s", lock_floor["steps_per_s"],
+           f"floor probe (12 topics over DDS, trivial callbacks, recorder subscriptions): lockstep "
+           f"{lock_floor['steps_per_s']:.0f} steps/s")
+    report(results, "floor_rt_cpu_per_step_us", rt_floor["cpu_per_step_us"],
+           f"floor probe, realtime 1 kHz: {rt_floor['cpu_per_step_us']:.0f} us CPU per step "
+           f"({rt_floor['cpu_pct']:.0f} % of a core, {rt_floor['steps_per_s']:.0f} steps/s)")
+    for process, prefix in (("composed", ""), ("per-node", "per_node_")):
+        rate, summaries = lockstep_rate(process)
+        report(results, f"{prefix}lockstep_steps_per_s", rate, f"lockstep quarter-car graph, {process}: "
+               f"{rate:.0f} steps/s")
+        report(results, f"{prefix}lockstep_vs_pingpong", rate * rtt, f"  / ping-pong rate = {rate * rtt:.2f}")
+        report(results, f"{prefix}lockstep_vs_floor", rate / lock_floor["steps_per_s"],
+               f"  / floor probe's lockstep rate = {rate / lock_floor['steps_per_s']:.2f}")
+        rt = soak(1.0, bag=pathlib.Path(tempfile.mkdtemp(prefix="mrs-bench-")) / "realtime", log=lambda *_: None,
+                  process=process)
+        lat = rt["per_node"]["plant"]["step_latency_ms"]
+        late = rt["start_lateness_ms"]
+        results.update({f"{prefix}rt_p50_ms": lat["p50"], f"{prefix}rt_p99_ms": lat["p99"],
+                        f"{prefix}rt_max_ms": lat["max"], f"{prefix}rt_late_rate": rt["late"] / max(rt["steps_due"], 1),
+                        f"{prefix}rt_skipped": rt["skipped"], f"{prefix}rt_start_lateness_p99_ms": late.get("p99"),
+                        f"{prefix}rt_input_age_p999_ms": rt["control_input_age_ms"]["p999"]})
+        report(results, f"{prefix}rt_miss_rate", rt["deadline_miss_rate"],
+               f"realtime 1 kHz, 60 s, {process}: skipped {rt['skipped']} of {rt['steps_due']} steps "
+               f"({rt['deadline_miss_rate'] * 100:.2f} %), late {rt['late']}, caught up {rt['caught_up']}; start "
+               f"lateness p99 {late.get('p99', float('nan')):.3f} ms; control-input age p99.9 "
+               f"{rt['control_input_age_ms']['p999']:.2f} ms; plant step p50 {lat['p50']:.3f} p99 {lat['p99']:.3f} ms")
+        cpu = rt["cpu_per_step_us"]
+        report(results, f"{prefix}rt_cpu_per_step_us", cpu, f"  CPU per step (every process of the graph): "
+               f"{cpu:.0f} us = {cpu / rt_floor['cpu_per_step_us']:.2f} x the floor probe's")
+        results[f"{prefix}rt_cpu_vs_floor"] = cpu / rt_floor["cpu_per_step_us"]
+        for node, us in rt["step_cpu_us"].items():
+            report(results, f"{prefix}step_cpu_us_{node}", us, f"  step CPU of {node}: {us:.1f} us")
+        per_s = rt["recorded"] / rt["wall_s"]
+        results[f"{prefix}recorder_msgs_per_s"] = per_s
+        report(results, f"{prefix}recorder_drops", rt["dropped"],
+               f"  recorder: {per_s:.0f} messages/s, {rt['dropped']} dropped")

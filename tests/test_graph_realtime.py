@@ -1,4 +1,5 @@
-"""Must-show: the graph is separate processes over DDS, seen by an independent rclpy client."""
+"""The graph seen by an independent rclpy client: the same nodes and topics whether the nodes are composed in
+the graph container (one process) or run one process per node."""
 
 import subprocess
 import sys
@@ -16,9 +17,11 @@ QUARTER_CAR_TOPICS = {t: spec for t, spec in topics.TOPICS.items() if not t.star
 
 
 @pytest.mark.timeout(180)
-def test_independent_client_sees_graph(domain, tmp_path):
+@pytest.mark.parametrize("process", ["composed", "per-node"])
+def test_independent_client_sees_graph(domain, tmp_path, process):
     proc = subprocess.Popen([sys.executable, "-m", "mr_bringup.cli", "run", "quarter_car_onoff", "--mode",
-                             "realtime", "--duration", "20", "--bag", str(tmp_path / "bag"), "--no-plots"],
+                             "realtime", "--duration", "20", "--bag", str(tmp_path / "bag"), "--no-plots",
+                             "--process", process],
                             env=isolated_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
@@ -39,13 +42,30 @@ def test_independent_client_sees_graph(domain, tmp_path):
         for topic in QUARTER_CAR_TOPICS:
             pubs = {i.node_name for i in node.get_publishers_info_by_topic(topics.absolute(topic))}
             assert len(pubs) == 1, (topic, pubs)
-        pids = {n: subprocess.run(["pgrep", "-f", f"__node:={n} "], capture_output=True, text=True).stdout.split()
-                for n in NODES}
-        print("pids:", pids)
-        assert all(len(p) >= 1 for p in pids.values())
-        assert len({p[0] for p in pids.values()}) == len(NODES)  # one OS process per node
+        pids = {n: _pids(f"__node:={n} ", domain) for n in NODES}
+        container = _pids("graph_container", domain)
+        print("pids:", pids, "container:", container)
+        if process == "per-node":
+            assert all(len(p) == 1 for p in pids.values()) and not container
+            assert len({p[0] for p in pids.values()}) == len(NODES)  # one OS process per node
+        else:
+            assert len(container) == 1 and not any(pids.values())  # every node in the one container
     finally:
         node.destroy_node()
         rclpy.shutdown(context=ctx)
         out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err[-2000:]
+
+
+def _pids(pattern: str, domain: int) -> list[int]:
+    """The processes whose command line holds ``pattern`` and that run in ``domain``."""
+    found = []
+    for pid in map(int, subprocess.run(["pgrep", "-f", pattern], capture_output=True, text=True).stdout.split()):
+        try:
+            env = open(f"/proc/{pid}/environ", "rb").read().split(b"\0")
+            cmd = open(f"/proc/{pid}/cmdline", "rb").read()
+        except OSError:
+            continue
+        if f"ROS_DOMAIN_ID={domain}".encode() in env and b"python" in cmd.split(b"\0")[0]:
+            found.append(pid)
+    return found

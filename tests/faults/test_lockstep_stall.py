@@ -1,5 +1,6 @@
 """Fault: in a lockstep run a node stops answering (SIGSTOP). The run aborts within its timeout with an
-error naming the node that waited, the topic and its publisher; no half-written bag is left as a good result."""
+error naming the node that waited, the topic and its publisher; no half-written bag is left as a good result.
+Both process layouts (composed: the stopped controller in a process of its own)."""
 
 from __future__ import annotations
 
@@ -17,9 +18,11 @@ TIMEOUT_S = 10.0  # lockstep.timeout_s, the node runtime's default
 
 
 @pytest.mark.timeout(240)
-def test_stalled_controller_aborts_the_run_naming_node_and_topic(domain, tmp_path):
+@pytest.mark.parametrize("process", ["composed", "per-node"])
+def test_stalled_controller_aborts_the_run_naming_node_and_topic(domain, tmp_path, process):
     bag = tmp_path / "bag"
-    proc = start_run(domain, "quarter_car_onoff", bag, "--duration", "60")
+    layout = ["--process", "per-node"] if process == "per-node" else ["--own-process", "controller"]
+    proc = start_run(domain, "quarter_car_onoff", bag, "--duration", "60", *layout)
     pid = node_pid(domain, "controller")
     wait_recording(proc, bag)
     os.kill(pid, signal.SIGSTOP)
@@ -40,5 +43,5 @@ def test_stalled_controller_aborts_the_run_naming_node_and_topic(domain, tmp_pat
     assert "'damper/current_cmd' from controller" in message  # the damper's wait names the topic and publisher
     assert aborted_after < TIMEOUT_S + 15.0  # the timeout, plus stopping the graph (SIGKILL of the stopped node)
     assert not bag.exists() and (tmp_path / "bag.failed").is_dir()  # nothing half-written looks good
-    record_fault("SIGSTOP of the controller, lockstep", f"run aborted {aborted_after:.1f} s after the stall (timeout "
+    record_fault(f"SIGSTOP of the controller, lockstep ({process})", f"run aborted {aborted_after:.1f} s after the stall (timeout "
                  f"{TIMEOUT_S:.0f} s) naming the controller and 'damper/current_cmd'", "partial bag kept as bag.failed")

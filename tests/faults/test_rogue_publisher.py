@@ -1,6 +1,7 @@
 """Fault: a rogue publisher on every input topic sends NaN, +/-Inf, huge values and wrong-rate bursts
-during a realtime run. No node ever publishes a non-finite value or a current outside [0, I_max]; every
-node counts its rejects on /diagnostics."""
+during a realtime run. No node ever publishes a non-finite value or a current outside [0, I_max].  One
+process per node: every node counts its rejects on /diagnostics.  Composed: the links between the
+container's nodes are in-process, so the rogue's messages reach no node at all (nothing to reject)."""
 
 from __future__ import annotations
 
@@ -29,8 +30,10 @@ ROGUE_TAGS = {"nan"}
 
 
 @pytest.mark.timeout(240)
-def test_rogue_publisher_on_every_input(domain, tmp_path):
-    proc = start_run(domain, "quarter_car_onoff", tmp_path / "bag", "--mode", "realtime", "--duration", "7")
+@pytest.mark.parametrize("process", ["composed", "per-node"])
+def test_rogue_publisher_on_every_input(domain, tmp_path, process):
+    proc = start_run(domain, "quarter_car_onoff", tmp_path / "bag", "--mode", "realtime", "--duration", "7",
+                     "--process", process)
     wait_recording(proc, tmp_path / "bag")
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
@@ -95,8 +98,12 @@ def test_rogue_publisher_on_every_input(domain, tmp_path):
           f"suppressed: {nonfinite}")
     assert code == 0, err[-3000:]
     assert seen["messages"] > 200 and seen["bad"] == []
-    assert all(count > 0 for count in rejected.values()), rejected
+    if process == "per-node":
+        assert all(count > 0 for count in rejected.values()), rejected
+    else:  # in-process links: the rogue reached nothing
+        assert not any(rejected.values()), rejected
     assert set(nonfinite) >= {"plant", "damper", "controller"} and not any(nonfinite.values()), nonfinite
-    record_fault("rogue publisher on every input: NaN, +/-Inf, 1e300, 1e12, 50-message bursts",
+    record_fault(f"rogue publisher on every input ({process}): NaN, +/-Inf, 1e300, 1e12, 50-message bursts",
                  f"{sent} rogue messages, 0 non-finite or out-of-limit outputs; rejects counted {rejected}",
-                 "none (rejected inputs replaced by the last good value)")
+                 "none (rejected inputs replaced by the last good value)" if process == "per-node"
+                 else "none (in-process links: no rogue message reached a node)")

@@ -63,6 +63,7 @@ def cmd_run(args) -> dict:
     if scenario.mode == "realtime":
         result["events"] = run.events
         result["schedule"] = schedule_report(scenario, run.summaries)
+        result["nodes"] = run.summaries
     return result
 
 
@@ -194,7 +195,7 @@ def cmd_identify_actuator(args) -> dict:
 def cmd_soak(args) -> dict:
     from mr_bringup.soak import soak
 
-    return soak(args.minutes, args.scenario, args.bag, log=_progress)
+    return soak(args.minutes, args.scenario, args.bag, log=_progress, process=args.process)
 
 
 def cmd_bag_repair(args) -> dict:
@@ -316,11 +317,12 @@ def build_parser() -> argparse.ArgumentParser:
                     help="a bridge/rig parameter, e.g. rig.transport_delay_s=0.002 (repeatable)")
     sp.add_argument("--plot", help="write Fig. 6-5 (magnitude and phase) to this PNG")
 
-    sp = verb("soak", cmd_soak, "the realtime quarter-car graph with the recorder for N minutes: deadline misses, "
-              "worst input age, dropped messages, resident-memory growth per node")
+    sp = verb("soak", cmd_soak, "a realtime graph with the recorder for N minutes: late, caught-up and skipped steps, "
+              "start lateness, control-input age, dropped messages, resident-memory growth per process")
     sp.add_argument("--minutes", type=float, default=10.0, help="wall time [min] (default 10)")
     sp.add_argument("--scenario", default="quarter_car_onoff", help="scenario (default quarter_car_onoff)")
     sp.add_argument("--bag", help="output bag (default runs/soak-<time>)")
+    sp.add_argument("--process", choices=("composed", "per-node"), help="process layout (default: the scenario's)")
 
     sp = verb("bag-repair", cmd_bag_repair, "rebuild a complete bag from an MCAP bag whose recorder was killed "
               "(every flushed chunk is kept)")

@@ -85,10 +85,11 @@ def main(args=None) -> None:
             failed = [n for n in nodes if n.state is NodeState.FAILED and n.lockstep]
             if failed:
                 return True
-            if pacer is not None and not pacer.done.done():
+            if pacer is not None and not pacer.done.done() or bus.pending():
                 return False
             for n in nodes:
-                n.end_run()  # no stale-input reports while the bag is completed
+                if not n.lockstep:
+                    n.end_run()  # realtime: no stale-input reports while the bag is completed
             if recorder is None:
                 return pacer is not None
             recorder.end_of_run()

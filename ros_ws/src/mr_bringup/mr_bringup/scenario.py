@@ -36,6 +36,7 @@ import yaml
 
 from mr_bringup.registry import ALTERNATIVES, NODE_KINDS, NodeKind
 from mr_core.block import Block, ParameterError, resolve_params
+from mr_core.node_params import SCENARIO_NODE_PARAMS
 
 SCENARIO_DIR = pathlib.Path(__file__).resolve().parent.parent / "config" / "scenarios"
 GRAPH_KEYS = {"description", "mode", "h", "duration", "seed", "nodes", "companions", "analysis", "process"}
@@ -240,7 +241,7 @@ def _node_spec(name, section, executable, graph, h, path) -> NodeSpec:
         raise ScenarioError(f"{where}.model = {model!r} is invalid; allowed: {', '.join(kind.models)}")
     block_cls = kind.models[model]
     known = {s.name for s in block_cls.PARAMS}
-    node_specs = {s.name: s for s in kind.node_params}
+    node_specs = {s.name: s for s in (*SCENARIO_NODE_PARAMS, *kind.node_params)}
     extra = {k: params.pop(k) for k in list(params) if k in node_specs}
     if "dt" in known:
         given = params.get("dt", h)

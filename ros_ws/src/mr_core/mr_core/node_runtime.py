@@ -58,31 +58,11 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from mr_core import kernels, ros_io, topics
 from mr_core.block import Block, ParameterError, ParamSpec
 from mr_core.intra_process import IntraProcessBus
+from mr_core.node_params import NODE_PARAMS
 from mr_core.schedule import LockstepSchedule, NodeState, RealtimeSchedule, Role
 
 #: Largest magnitude accepted on any input topic (a sanity bound, SI units).
 INPUT_LIMIT = 1e7
-
-NODE_PARAMS = (
-    ParamSpec("mode", "lockstep", "clock mode (DESIGN 4)", kind="str", choices=("lockstep", "realtime"),
-              batchable=False),
-    ParamSpec("h", 1e-3, "exchange step", unit="s", lo=1e-6, hi=1.0, batchable=False),
-    ParamSpec("steps", 0, "steps of the run: lockstep, the pacer stops after them; realtime, the schedule "
-              "ends at t0 + steps h (0: until stopped)", kind="int", lo=0, hi=10**10, batchable=False),
-    ParamSpec("lockstep.timeout_s", 10.0, "abort when a step cannot complete within this time", unit="s",
-              lo=0.1, hi=3600.0, batchable=False),
-    ParamSpec("lockstep.settle_s", 0.2, "wait after all peers matched before the first message", unit="s",
-              lo=0.0, hi=60.0, batchable=False),
-    ParamSpec("realtime.stale_s", 0.1, "realtime: an input older than this is reported stale (its last value is "
-              "held)", unit="s", lo=1e-3, hi=60.0, batchable=False),
-    ParamSpec("realtime.max_catchup", 5, "realtime: most late steps run back to back to catch up; a larger "
-              "backlog is skipped (the schedule and the road jump forward)", kind="int", lo=0, hi=10000,
-              batchable=False),
-    ParamSpec("test.slow_step_s", 0.0, "test hook: extra busy time added to every step of this node (to check "
-              "that realtime catches up without drifting)", unit="s", lo=0.0, hi=1.0, batchable=False),
-    ParamSpec("test.slow_every", 0, "test hook: add test.slow_step_s only to every n-th step (0: every step)",
-              kind="int", lo=0, hi=10**9, batchable=False),
-)
 
 EVENTS_TOPIC = topics.EVENTS_TOPIC
 SCHEDULE_TOPIC = topics.SCHEDULE_TOPIC
@@ -461,6 +441,7 @@ class BlockNode(Node):
 
     def _finish(self) -> None:
         self._state = NodeState.FINISHED
+        self._t_end = time.monotonic()
         for pub in [p for p in [*self.pubs.values(), self.clock_pub] if p is not None]:
             pub.wait_for_all_acked(rclpy.duration.Duration(seconds=self.timeout))
         self.get_logger().info(f"finished after {self.k} steps")
@@ -591,6 +572,8 @@ class BlockNode(Node):
                "input_age_ms": {q: float(np.percentile(ages, p)) for q, p in (("p50", 50), ("p99", 99),
                                                                                ("p999", 99.9))}
                | {"max": float(ages.max())},
+               "run_wall_s": ((getattr(self, "_t_end", None) or time.monotonic()) - self._t_start
+                              if self._t_start is not None else 0.0),
                "events": self.events, **self.schedule_counts()}
         sched = self.realtime_schedule
         if sched is not None and sched.start_lateness:
