@@ -43,5 +43,6 @@ def test_stalled_controller_aborts_the_run_naming_node_and_topic(domain, tmp_pat
     assert "'damper/current_cmd' from controller" in message  # the damper's wait names the topic and publisher
     assert aborted_after < TIMEOUT_S + 15.0  # the timeout, plus stopping the graph (SIGKILL of the stopped node)
     assert not bag.exists() and (tmp_path / "bag.failed").is_dir()  # nothing half-written looks good
-    record_fault(f"SIGSTOP of the controller, lockstep ({process})", f"run aborted {aborted_after:.1f} s after the stall (timeout "
+    record_fault(f"SIGSTOP of the controller, lockstep ({process})",
+                 f"run aborted {aborted_after:.1f} s after the stall (timeout "
                  f"{TIMEOUT_S:.0f} s) naming the controller and 'damper/current_cmd'", "partial bag kept as bag.failed")

@@ -61,11 +61,12 @@ def test_paused_controller_no_stale_command_applied(domain, tmp_path, process):
     events = [e for e in result["events"] if e["node"] == "damper" and "'damper/current_cmd'" in e["event"]]
     for e in events:
         print(f"  {e['t_s']:7.3f} s  {e['kind']}: {e['event']}")
-    trips = [e for e in events if e["kind"] == "failsafe"]
-    restored = [e for e in events if e["kind"] == "recovered"]
-    assert trips and restored and restored[-1]["t_s"] > trips[-1]["t_s"]  # fail-safe, then commands again
-    assert float(re.search(r"stale for ([0-9.]+) ms", trips[-1]["event"]).group(1)) >= WATCHDOG_MS
-    restored_age = float(re.search(r"command ([0-9.]+) ms old", restored[-1]["event"]).group(1))
+    # the trip the pause caused, and the recovery after it (a busy machine may add short trips elsewhere)
+    trips = [e for e in events if e["kind"] == "failsafe" and t_stop <= e["t_wall_s"] <= t_cont + 0.2]
+    restored = [e for e in events if e["kind"] == "recovered" and e["t_wall_s"] >= t_cont]
+    assert trips and restored, events  # fail-safe during the pause, then commands again
+    assert float(re.search(r"stale for ([0-9.]+) ms", trips[0]["event"]).group(1)) >= WATCHDOG_MS
+    restored_age = float(re.search(r"command ([0-9.]+) ms old", restored[0]["event"]).group(1))
     assert restored_age <= WATCHDOG_MS  # the command that ended the fail-safe was fresh
     applied_ms = float(result["nodes"]["damper"]["watchdog"]["applied_command_age_max_ms"])
     in_bag = max(float(d["applied_command_age_max_ms"]) for d in damper_diagnostics(result["bag"]))

@@ -38,7 +38,8 @@ from hils_bridge.calibration import CalibrationError
 from hils_bridge.models import MODELS, NODE_PARAMS
 from hils_bridge.protocol import load_key
 from mr_core.block import ParameterError
-from mr_core.node_runtime import BlockNode, SetupError, run
+from mr_core.host import run
+from mr_core.node_runtime import BlockNode, SetupError
 from mr_core.watchdog import CommandWatchdog
 
 CURRENT = "damper/current_cmd"

@@ -54,7 +54,7 @@ class Channel:
         raw = self.gain * np.asarray(value, dtype=float) + self.offset
         if self.unit == "counts":
             raw = np.round(raw)
-        clipped = np.clip(raw, self.min, self.max)
+        clipped = np.minimum(np.maximum(raw, self.min), self.max)
         return clipped, clipped != raw
 
     def to_si(self, raw: np.ndarray) -> np.ndarray:

@@ -27,7 +27,7 @@ from hils_bridge.backends import SimBackend
 from hils_bridge.calibration import load_calibration
 from hils_bridge.protocol import describe
 from hils_bridge.servo_rig import RIG_PARAMS, SPECIMEN_INPUTS
-from mr_core.block import Block, ParamSpec
+from mr_core.block import Block, ParamSpec, as_batch, clip
 from mr_damper_model.dynamic_damper import MRDamper
 from mr_damper_model.viscous_damper import ViscousDamper
 
@@ -96,6 +96,12 @@ class HilsBridge(Block):
         self.estop = True
         self.safe_reason = "emergency stop"
 
+    def prepare(self, h: float) -> None:
+        """The simulated rig discretises its loop and compiles its specimen's kernel for ``h`` now."""
+        station = getattr(self.backend, "station", None)
+        if station is not None and getattr(station.rig, "_h", None) != h:
+            station.rig._discretise(h)
+
     def step(self, inputs, h):
         p, n = self.params, self.n
         x = self._clamp("displacement", inputs["damper/displacement"], -p["limits.displacement_m"],
@@ -120,8 +126,8 @@ class HilsBridge(Block):
         return {"damper/force": self._clamp("force", self.measured["force"], -cap, cap)}
 
     def _clamp(self, name: str, value, lo, hi) -> np.ndarray:
-        value = np.broadcast_to(np.asarray(value, dtype=float), (self.n,))
-        out = np.clip(value, lo, hi)
+        value = as_batch(value, self.n)
+        out = clip(value, lo, hi)
         self.clamped[name] += out != value
         return out
 

@@ -46,7 +46,8 @@ from scipy.linalg import expm
 from hils_bridge.calibration import Calibration
 from hils_bridge.identification import effective_delay_s, natural_frequency_rad_s
 from hils_bridge.protocol import Status
-from mr_core.block import Block, ParamSpec
+from mr_core import kernels
+from mr_core.block import Block, ParamSpec, as_batch, clip
 
 RIG_PARAMS = (
     ParamSpec("rig.bandwidth_hz", 40.0, "displacement loop -3 dB bandwidth (Sec. 6.2)", unit="Hz", lo=1.0,
@@ -72,6 +73,9 @@ RIG_PARAMS = (
     ParamSpec("rig.seed", 0, "load-cell noise seed", kind="int", lo=0, hi=2**31 - 1, batchable=False),
 )
 
+#: Status bits as uint32 scalars (a bool mask times a bit is the flag word; no enum look-ups per step).
+_FLAG = {flag: np.uint32(flag) for flag in Status}
+
 SPECIMEN_INPUTS = ("damper/displacement", "damper/velocity", "damper/current_cmd")
 
 
@@ -96,6 +100,7 @@ class ServoHydraulicRig:
         self.i = np.zeros(n)
         self._rng = np.random.default_rng(self.p["rig.seed"])
         force = self.specimen.reset(specimen_params, n)["damper/force"]
+        self._kernel = None
         return self._measure(np.broadcast_to(force, (n,)), np.zeros(n, dtype=np.uint32))
 
     def _discretise(self, h: float) -> None:
@@ -115,6 +120,7 @@ class ServoHydraulicRig:
         self._sub = exact(h / p["rig.substeps"])
         self._hist = np.zeros((self._m + 2, self.n))  # demands of steps k-m-1 .. k
         self._h = h
+        self.prepare(h)
 
     def step(self, x_demand: np.ndarray, i_demand: np.ndarray, h: float) -> dict:
         """Hold the demands over [t, t + h]; return the measurement at t + h (SI) and status flags."""
@@ -131,19 +137,45 @@ class ServoHydraulicRig:
             x, v = phi[0, 0] * x + phi[0, 1] * v + gamma[0] * u, phi[1, 0] * x + phi[1, 1] * v + gamma[1] * u
         vmax, stroke = p["rig.velocity_m_s"], p["rig.stroke_m"]
         status = np.zeros(self.n, dtype=np.uint32)
-        if np.any(np.abs(v) > 0.5 * vmax) or np.any(np.abs(x) > 0.5 * stroke):
+        if (np.abs(v) > 0.5 * vmax).any() or (np.abs(x) > 0.5 * stroke).any():
             x, v, status = self._saturating(x0, v0, inputs, h)  # near a limit: substeps with the saturations
         self.x, self.v = x, v
         amp_max = p["rig.amp_current_a"]
-        i_cmd = np.clip(i_demand, -amp_max, amp_max)
-        status |= np.where(i_cmd != i_demand, Status.CURRENT_LIMIT, 0).astype(np.uint32)
+        i_cmd = clip(i_demand, -amp_max, amp_max)
+        status |= (i_cmd != i_demand) * _FLAG[Status.CURRENT_LIMIT]
         tau = 1.0 / (2.0 * math.pi * p["rig.amp_bandwidth_hz"])
         decay = math.exp(-h / tau)
         i_mean = i_cmd + (self.i - i_cmd) * tau / h * (1.0 - decay)  # mean of the exact lag over the step
         self.i = i_cmd + (self.i - i_cmd) * decay
-        out = self.specimen.step({"damper/displacement": x0, "damper/velocity": (self.x - x0) / h,
-                                  "damper/current_cmd": i_mean}, h)
-        return self._measure(np.broadcast_to(out["damper/force"], (self.n,)), status)
+        force = self._specimen_step(x0, (self.x - x0) / h, i_mean, h)
+        return self._measure(as_batch(force, self.n), status)
+
+    def _specimen_step(self, x, v, i, h) -> np.ndarray:
+        """The specimen's force over the step: through its compiled kernel where it has one (the same
+        equations, to rounding; compiled with the step's discretisation, :meth:`prepare`), else its numpy step."""
+        if self._kernel is not None and self._kernel[0] == h:
+            _, fn, state, ins, out = self._kernel
+            ins[0][:], ins[1][:], ins[2][:] = x, v, i
+            fn(state, ins, out, h)
+            return out[0]
+        return self.specimen.step({"damper/displacement": x, "damper/velocity": v, "damper/current_cmd": i},
+                                  h)["damper/force"]
+
+    def prepare(self, h: float) -> None:
+        """Compile (or load) the specimen's kernel for the step ``h`` now, before the run (never on its path)."""
+        self._kernel = None
+        if not kernels.ENABLED:
+            return
+        kernel = self.specimen.kernel(h)
+        if kernel is None or tuple(self.specimen.INPUTS) != SPECIMEN_INPUTS:
+            return
+        ins = tuple(np.zeros(self.n) for _ in SPECIMEN_INPUTS)
+        out = (np.zeros(self.n),)
+        saved = [(a, a.copy()) for a in kernel.state if a.flags.writeable]
+        kernel.fn.compiled(kernel.state, ins, out, h)
+        for a, copy in saved:
+            a[...] = copy
+        self._kernel = (h, kernel.fn.compiled, kernel.state, ins, out)
 
     def _saturating(self, x, v, inputs, h):
         """The step in ``rig.substeps`` exact substeps, each followed by the velocity and stroke limits."""
@@ -161,16 +193,16 @@ class ServoHydraulicRig:
             stop = np.abs(x) > stroke
             x = np.clip(x, -stroke, stroke)
             v = np.where(stop & (x * v > 0), 0.0, v)
-            status |= np.where(fast, Status.VELOCITY_LIMIT, 0).astype(np.uint32)
-            status |= np.where(stop, Status.STROKE_LIMIT, 0).astype(np.uint32)
+            status |= fast * _FLAG[Status.VELOCITY_LIMIT]
+            status |= stop * _FLAG[Status.STROKE_LIMIT]
         return x, v, status
 
     def _measure(self, force: np.ndarray, status: np.ndarray) -> dict:
         cap = self.p["rig.force_n"]
         if self.p["rig.noise_n"] > 0.0:
             force = force + self._rng.normal(0.0, self.p["rig.noise_n"], self.n)
-        status = status | np.where(np.abs(force) > cap, Status.FORCE_LIMIT, 0).astype(np.uint32)
-        return {"displacement": self.x.copy(), "force": np.clip(force, -cap, cap), "current": self.i.copy(),
+        status = status | (np.abs(force) > cap) * _FLAG[Status.FORCE_LIMIT]
+        return {"displacement": self.x.copy(), "force": clip(force, -cap, cap), "current": self.i.copy(),
                 "status": status}
 
 
@@ -204,12 +236,11 @@ class RigStation:
             flags |= np.uint32(Status.SAFE_STATE | (Status.ESTOP if self.estop else 0))
         else:
             self.hold = None
-        return self._channels(self.rig.step(np.broadcast_to(x_d, (self.rig.n,)),
-                                            np.broadcast_to(i_d, (self.rig.n,)), h), flags)
+        return self._channels(self.rig.step(as_batch(x_d, self.rig.n), as_batch(i_d, self.rig.n), h), flags)
 
     def _channels(self, si: dict, flags: np.ndarray) -> dict:
         out = {"status": si["status"] | flags}
         for name in ("displacement", "force", "current"):
             out[name], over = self.cal[name].to_channel(si[name])
-            out["status"] |= np.where(over, Status.OVER_RANGE, 0).astype(np.uint32)
+            out["status"] |= over * _FLAG[Status.OVER_RANGE]
         return out

@@ -51,7 +51,8 @@ class GraphRun:
     logs: pathlib.Path
     domain_id: int
     wall_s: float
-    events: list[dict] = field(default_factory=list)  # {"t_s", "node", "kind", "event"}, t_s from the start
+    events: list[dict] = field(default_factory=list)  # {"t_s", "t_wall_s", "node", "kind", "event"}, t_s from the
+    # start of the run, t_wall_s the wall clock (a process death: t_s only)
     summaries: dict[str, dict] = field(default_factory=dict)  # node -> its end-of-run figures
 
 
@@ -196,7 +197,7 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
             lock.close()
     events = []
     if scenario.mode == "realtime":
-        events = sorted(deaths + bag_events(bag, wall_t0), key=lambda e: e["t_s"])
+        events = sorted(deaths + run_events(bag, read_summaries(logs), wall_t0), key=lambda e: e["t_s"])
         for e in events:
             log(f"event at {e['t_s']:.3f} s: {e['node']}: {e['event']}")
     return GraphRun(bag=bag, logs=logs, domain_id=domain, wall_s=time.monotonic() - t0, events=events,
@@ -220,6 +221,21 @@ def read_summaries(logs: pathlib.Path) -> dict[str, dict]:
     return {p.stem: json.loads(p.read_text()) for p in sorted(logs.glob("*.json"))}
 
 
+def run_events(bag: pathlib.Path, summaries: dict[str, dict], wall_t0: float) -> list[dict]:
+    """The run events of every node, t_s from the start: those published on ``/mrs/events`` (in the bag: the
+    events of a node that was killed) and those in the nodes' summaries (the events of a node the recorder
+    could not hear, e.g. across a cut link), each once."""
+    events = bag_events(bag, wall_t0)
+    seen = {(e["node"], round(e["t_s"], 6), e["event"]) for e in events}
+    for node, summary in summaries.items():
+        for e in summary.get("events", ()):
+            event = {"t_s": e["t_ns"] * 1e-9 - wall_t0, "t_wall_s": e["t_ns"] * 1e-9, "node": node, "kind": e["kind"],
+                     "event": e["event"]}
+            if (node, round(event["t_s"], 6), e["event"]) not in seen:
+                events.append(event)
+    return events
+
+
 def bag_events(bag: pathlib.Path, wall_t0: float) -> list[dict]:
     """The run events the nodes published on ``/mrs/events`` (recorded in the bag), t_s from the start."""
     from rosbags.rosbag2 import Reader
@@ -233,8 +249,8 @@ def bag_events(bag: pathlib.Path, wall_t0: float) -> list[dict]:
             for status in TYPESTORE.deserialize_cdr(raw, conn.msgtype).status:
                 values = {kv.key: kv.value for kv in status.values}
                 t_ns = int(values.get("wall_time_ns", 0))
-                events.append({"t_s": t_ns * 1e-9 - wall_t0, "node": status.name, "kind": status.hardware_id,
-                               "event": status.message})
+                events.append({"t_s": t_ns * 1e-9 - wall_t0, "t_wall_s": t_ns * 1e-9, "node": status.name,
+                               "kind": status.hardware_id, "event": status.message})
     return events
 
 

@@ -77,6 +77,7 @@ class Controller(Block):
 
     def _apply_runtime(self, params):
         self._strategy = params["strategy"]
+        self._law_k = None  # the compiled law holds the gains it was built with
 
     def step(self, inputs, h):
         if self._delays is None:  # the exchange step is known from the first step on
@@ -86,18 +87,48 @@ class Controller(Block):
             self._delays = ({t: DelayLine(ds, np.broadcast_to(inputs[t], (n,))) for t in SENSED} if ds else {},
                             {t: DelayLine(dc, np.broadcast_to(v, (n,))) for t, v in self._t0.items()} if dc else {})
         sensed, commanded = self._delays
-        out = self._law({**inputs, **{t: line(inputs[t]) for t, line in sensed.items()}})
+        law_inputs = {**inputs, **{t: line(inputs[t]) for t, line in sensed.items()}}
+        if self._law_k is None and kernels.ENABLED:
+            self.prepare(h)
+        batch = max(np.size(v) for v in inputs.values())
+        compiled = self._law_k is not None and batch == self.n
+        out = self._compiled_law(law_inputs) if compiled else self._law(law_inputs)
         return {**out, **{t: line(out[t]) for t, line in commanded.items()}}
+
+    def prepare(self, h: float) -> None:
+        """With virtual-sensor delays (HILS) the delays stay numpy and the law runs compiled (:func:`_law_kernel`,
+        the same arithmetic as :meth:`kernel`): built and compiled here, before a realtime run starts."""
+        p = self.params
+        if not kernels.ENABLED or not (p["sensor_delay_s"] or p["command_delay_s"]):
+            return
+        state = self._law_state()
+        ins = tuple(np.zeros(self.n) for _ in self.INPUTS)
+        outs = tuple(np.zeros(self.n) for _ in self.OUTPUTS)
+        fn = _law_kernel.compiled
+        fn(state, ins, outs, h)
+        self._law_k = (fn, state, ins, outs)
+
+    def _compiled_law(self, inputs) -> dict:
+        fn, state, ins, outs = self._law_k
+        for arr, t in zip(ins, self.INPUTS):
+            arr[:] = inputs[t]
+        fn(state, ins, outs, 0.0)
+        return {t: o.copy() for t, o in zip(self.OUTPUTS, outs)}
 
     def kernel(self, h: float) -> kernels.Kernel | None:
         """The compiled law (:func:`_law_kernel`); none with virtual-sensor delays (a HILS setting)."""
         p = self.params
         if p["sensor_delay_s"] or p["command_delay_s"]:
             return None
+        return kernels.Kernel(_law_kernel, self._law_state())
+
+    def _law_state(self) -> tuple:
+        """The law kernel's constants: strategy code and gains, per batch element."""
+        p = self.params
         code = STRATEGIES.index(self._strategy)
         alpha = p["alpha"] if code in _ALPHA_CODES else 0.0
         gains = tuple(column(v, self.n) for v in (alpha, p["I_max"], p["I_ol"], p["D"], p["G"], p["B"]))
-        return kernels.Kernel(_law_kernel, (np.array([code]), *gains))
+        return (np.array([code]), *gains)
 
     def _law(self, inputs):
         p = self.params

@@ -120,6 +120,19 @@ def batch_size(params: Mapping[str, Any], batch: int | None = None) -> int:
     return sizes.pop() if sizes else 1
 
 
+def as_batch(value: Any, n: int) -> np.ndarray:
+    """``value`` as a float array of shape ``(n,)``: itself when it already is one (no copy), else broadcast
+    (read-only).  ``np.broadcast_to`` costs about 30 us a call, which a step at batch size one feels."""
+    if type(value) is np.ndarray and value.shape == (n,) and value.dtype == np.float64:
+        return value
+    return np.broadcast_to(np.asarray(value, dtype=float), (n,))
+
+
+def clip(x: np.ndarray, lo, hi) -> np.ndarray:
+    """``np.clip`` without its dispatch overhead (several us a call on small arrays)."""
+    return np.minimum(np.maximum(x, lo), hi)
+
+
 def column(value: Any, n: int) -> np.ndarray:
     """Broadcast a scalar or ``(n,)`` parameter to a float array of shape ``(n,)``."""
     return np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
@@ -177,6 +190,10 @@ class Block:
 
     def step(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
         raise NotImplementedError
+
+    def prepare(self, h: float) -> None:
+        """Get ready to step with ``h`` (e.g. compile what the step will need), so that the first step of a
+        realtime run does no set-up work; the node calls it before its run starts.  Default: nothing."""
 
     def skip(self, n: int, h: float) -> None:
         """Advance ``n`` steps whose outputs nobody sees: a source's record jumps with a realtime schedule

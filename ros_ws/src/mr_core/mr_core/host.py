@@ -31,6 +31,7 @@ from collections.abc import Callable, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.task import Future
 
 from mr_core.block import ParameterError
 from mr_core.intra_process import IntraProcessBus
@@ -44,8 +45,8 @@ DRAIN_SLICE_S = 0.005
 IDLE = threading.Event()
 IDLE.set()
 
-#: The host waits on the executor until this long before a step is due, then polls it (measured here: a
-#: 0.7 ms wait in ``spin_once`` returns 0.11 ms late at the median, 0.19 ms at p99).
+#: The host waits on the executor until this long before a step is due, then sleeps the rest (measured here:
+#: a 0.7 ms wait in ``spin_once`` returns 0.11 ms late at the median, 0.19 ms at p99; ``time.sleep`` 0.08 ms).
 WAKE_EARLY_S = 2e-4
 
 
@@ -82,6 +83,11 @@ class Host:
     def spin(self, finished: Callable[[], bool]) -> None:
         """Run until ``finished()`` or the context shuts down (SIGINT, SIGTERM)."""
         bus, executor, clocked = self.bus, self.executor, self.clocked
+        if not clocked and not bus.subscribers:  # nothing to schedule, nothing in-process: the executor's own loop
+            never = Future()
+            while rclpy.ok() and not finished():
+                executor.spin_until_future_complete(never, timeout_sec=0.05)
+            return
         while rclpy.ok() and not finished():
             if bus.pending():
                 self._drain()
@@ -92,18 +98,16 @@ class Host:
                     node.tick(now)
                 continue
             if bus.pending():
-                timeout = 0.0
-            elif due is None:
-                timeout = 0.05
-            else:  # wake early and poll the last stretch: a wait overshoots by ~0.1 ms here
-                timeout = min(0.05, max(0.0, due - now - WAKE_EARLY_S))
-            if timeout > 0.0:
+                executor.spin_once(timeout_sec=0.0)
+                continue
+            wait = 0.05 if due is None else min(0.05, due - now - WAKE_EARLY_S)
+            if wait > 0.0:
                 IDLE.set()
-                executor.spin_once(timeout_sec=timeout)
+                executor.spin_once(timeout_sec=wait)
                 if clocked:
                     IDLE.clear()
-            else:
-                executor.spin_once(timeout_sec=0.0)
+            else:  # the last stretch before a step: a plain sleep, which overshoots less than a wait on the executor
+                time.sleep(max(0.0, due - now))
 
     def _drain(self) -> None:
         """Deliver queued samples for up to DRAIN_SLICE_S, then let the executor serve a few events."""

@@ -278,7 +278,10 @@ class BlockNode(Node):
     def _load_kernel(self) -> None:
         """The block's compiled step for a batch of one, compiled now (never on the realtime path)."""
         self._kernel = None
-        if not kernels.ENABLED or self.block is None:
+        if self.block is None:
+            return
+        self.block.prepare(self.h)
+        if not kernels.ENABLED:
             return
         kernel = self.block.kernel(self.h)
         if kernel is None:

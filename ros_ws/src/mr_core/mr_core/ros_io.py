@@ -35,10 +35,12 @@ def qos(mode: str) -> QoSProfile:
 
 def subscription_qos(mode: str) -> QoSProfile:
     """A block node's input subscriptions.  Lockstep: keep-all (the k-th message is step k).  Realtime: the
-    freshest sample only (depth 1): a node that was held up never works through a queue of old commands."""
+    freshest sample only, best effort (depth 1, no retransmission of a sample a newer one has replaced): a node
+    that was held up never works through a queue of old commands.  (Reliable depth 1 was measured here to
+    stall a cross-process command stream for 50 ms at a time, long enough to trip the damper's watchdog.)"""
     if mode == "lockstep":
         return qos(mode)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE)
 
 
