@@ -19,17 +19,19 @@ def start_run(domain: int, scenario: str, bag: pathlib.Path, *args: str) -> subp
                             stderr=subprocess.PIPE, text=True)
 
 
-def node_pid(domain: int, node: str, timeout: float = 60.0) -> int:
-    """The pid of the process running ``node`` in ``domain`` (waits for it to appear)."""
+def node_pid(domain: int, node: str, timeout: float = 60.0, parent: subprocess.Popen | None = None) -> int:
+    """The pid of the process running ``node`` in ``domain`` (waits for it to appear); with ``parent`` (the
+    ``mrs run`` process) only its own children count, never a process of an earlier run in the same domain."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         out = subprocess.run(["pgrep", "-f", f"__node:={node} "], capture_output=True, text=True).stdout.split()
         for pid in map(int, out):
             try:
                 env = pathlib.Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
-            except OSError:
+                ppid = int(pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, ValueError):
                 continue
-            if f"ROS_DOMAIN_ID={domain}".encode() in env:
+            if f"ROS_DOMAIN_ID={domain}".encode() in env and (parent is None or ppid == parent.pid):
                 return pid
         time.sleep(0.1)
     raise AssertionError(f"no process for node '{node}' in domain {domain}")

@@ -59,13 +59,31 @@ def test_executable_starts_and_exits_on_sigint(clean_build, domain, tmp_path, pk
     env["PYTHONPATH"] = os.pathsep.join(
         [str(p) for p in sorted((ws / "install").glob("*/lib/python3.11/site-packages"))] + [env.get("PYTHONPATH", "")])
     proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    time.sleep(3.0)
-    assert proc.poll() is None, proc.communicate()[0]
+    started = _wait_for_line(proc, ("block, ", "recording "), timeout=120.0)  # up (imports, kernels compiled)
+    time.sleep(1.0)
+    assert proc.poll() is None, started + proc.communicate()[0]
     t0 = time.monotonic()
     proc.send_signal(signal.SIGINT)
     out, _ = proc.communicate(timeout=15)
+    out = started + out
     print(f"{exe}: exited {proc.returncode} {time.monotonic() - t0:.2f} s after SIGINT")
     assert proc.returncode == 0, out
     assert "Traceback" not in out, out
     if exe == "bag_recorder":
         assert (tmp_path / "bag" / "metadata.yaml").is_file()  # closed cleanly
+
+
+def _wait_for_line(proc: subprocess.Popen, marks: tuple[str, ...], timeout: float) -> str:
+    """Read the process's output until a line holds one of ``marks``; return what was read."""
+    import selectors
+
+    sel = selectors.DefaultSelector()
+    sel.register(proc.stdout, selectors.EVENT_READ)
+    seen, deadline = "", time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        if sel.select(timeout=0.5):
+            line = proc.stdout.readline()
+            seen += line
+            if any(m in line for m in marks):
+                return seen
+    raise AssertionError(f"no start-up line {marks} within {timeout} s:\n{seen}")

@@ -23,7 +23,7 @@ def test_stalled_controller_aborts_the_run_naming_node_and_topic(domain, tmp_pat
     bag = tmp_path / "bag"
     layout = ["--process", "per-node"] if process == "per-node" else ["--own-process", "controller"]
     proc = start_run(domain, "quarter_car_onoff", bag, "--duration", "60", *layout)
-    pid = node_pid(domain, "controller")
+    pid = node_pid(domain, "controller", parent=proc)
     wait_recording(proc, bag)
     os.kill(pid, signal.SIGSTOP)
     t_stop = time.monotonic()

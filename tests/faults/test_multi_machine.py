@@ -83,7 +83,7 @@ def across(link, monkeypatch):
 def test_lockstep_across_the_link_equals_single_host(domain, tmp_path, across):
     args = ["--duration", "4", "--no-plots"]
     proc = start_run(domain, "quarter_car_onoff", tmp_path / "run", *args)
-    pid = node_pid(domain, "controller")
+    pid = node_pid(domain, "controller", parent=proc)
     netns = os.readlink(f"/proc/{pid}/ns/net") != os.readlink("/proc/self/ns/net")
     code, result, err = finish(proc)
     assert code == 0, err[-3000:]

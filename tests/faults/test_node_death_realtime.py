@@ -36,7 +36,7 @@ def layout(process: str, node: str) -> list[str]:
 def test_controller_killed_failsafe_within_watchdog_period(domain, tmp_path, scenario, process):
     proc = start_run(domain, scenario, tmp_path / "bag", "--mode", "realtime", "--duration", "6",
                      *layout(process, "controller"))
-    pid = node_pid(domain, "controller")
+    pid = node_pid(domain, "controller", parent=proc)
     wait_recording(proc, tmp_path / "bag")
     time.sleep(1.0)
     _, _, t_kill = kill(pid)
@@ -65,9 +65,9 @@ def test_controller_killed_failsafe_within_watchdog_period(domain, tmp_path, sce
 @pytest.mark.timeout(240)
 @pytest.mark.parametrize("process", ["composed", "per-node"])
 def test_damper_killed_and_restarted_plant_reports_stale_force_and_recovers(domain, tmp_path, process):
-    proc = start_run(domain, "quarter_car_onoff", tmp_path / "bag", "--mode", "realtime", "--duration", "9",
+    proc = start_run(domain, "quarter_car_onoff", tmp_path / "bag", "--mode", "realtime", "--duration", "16",
                      *layout(process, "damper"))
-    pid = node_pid(domain, "damper")
+    pid = node_pid(domain, "damper", parent=proc)
     wait_recording(proc, tmp_path / "bag")
     time.sleep(1.0)
     cmd, env, _ = kill(pid)

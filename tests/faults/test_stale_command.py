@@ -48,7 +48,7 @@ def test_paused_controller_no_stale_command_applied(domain, tmp_path, process):
     layout = ["--process", "per-node"] if process == "per-node" else ["--own-process", "controller"]
     proc = start_run(domain, "quarter_car_onoff", tmp_path / "bag", "--mode", "realtime", "--duration", "7",
                      *layout)
-    pid = node_pid(domain, "controller")
+    pid = node_pid(domain, "controller", parent=proc)
     wait_recording(proc, tmp_path / "bag")
     time.sleep(1.0)
     os.kill(pid, signal.SIGSTOP)

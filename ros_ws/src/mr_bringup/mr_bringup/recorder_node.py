@@ -44,6 +44,9 @@ from mr_core import cdr, host, ros_io, topics
 from mr_core.host import Host
 from mr_core.intra_process import IntraProcessBus
 
+#: The writer waits at most this long for the host to be idle before it writes a batch.
+WRITE_WAIT_S = 0.02
+
 
 class RecorderNode(Node):
     def __init__(self, bus: IntraProcessBus | None = None) -> None:
@@ -137,18 +140,28 @@ class RecorderNode(Node):
 
     # ----------------------------------------------------------------- writer thread
     def _write_loop(self) -> None:
-        writer, get, idle = self.writer, self._queue.get, host.IDLE.wait
+        """Write in batches: wait for a sample, then for the host to be idle (at most WRITE_WAIT_S), then
+        write everything queued, so the thread takes the GIL once per batch, not once per message."""
+        writer, get, idle = self.writer, self._queue, host.IDLE.wait
         flushed = time.monotonic()
-        frames = {}
-        while True:
+        frames: dict[str, str] = {}
+        running = True
+        while running:
             try:
-                item = get(timeout=self.flush_s)
+                batch = [get.get(timeout=self.flush_s)]
             except queue.Empty:
-                item = ()
-            if item is None:
-                break
-            if item:
-                idle(0.05)  # between the host's steps (at most 50 ms later, so the queue cannot grow unbounded)
+                batch = []
+            if batch:
+                idle(WRITE_WAIT_S)
+                while True:
+                    try:
+                        batch.append(get.get_nowait())
+                    except queue.Empty:
+                        break
+            for item in batch:
+                if item is None:
+                    running = False
+                    continue
                 name, t_ns, data, stamp_ns = item
                 if not isinstance(data, bytes):
                     frame = frames.setdefault(name, self.bus.publishers.get(name, ""))

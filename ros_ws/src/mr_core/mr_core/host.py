@@ -40,6 +40,10 @@ from mr_core.schedule import Role
 
 #: After this long draining the in-process queue, the executor gets a turn (timers, services, DDS).
 DRAIN_SLICE_S = 0.005
+#: A loop that is behind its schedule still serves one executor event this often (a ``spin_once`` with
+#: nothing to do costs 75 us here, so not after every tick).
+SERVE_EVERY_S = 2e-3
+
 #: Set while the host waits for the next step: background threads of the process (the recorder's bag writer)
 #: do their Python work then, so they never hold the GIL while a step runs.
 IDLE = threading.Event()
@@ -88,6 +92,7 @@ class Host:
             while rclpy.ok() and not finished():
                 executor.spin_until_future_complete(never, timeout_sec=0.05)
             return
+        served = time.monotonic()
         while rclpy.ok() and not finished():
             if bus.pending():
                 self._drain()
@@ -96,6 +101,9 @@ class Host:
             if due is not None and now >= due:
                 for node in clocked:
                     node.tick(now)
+                if now - served > SERVE_EVERY_S:  # behind its schedule, the loop still takes inputs from other
+                    executor.spin_once(timeout_sec=0.0)  # processes, runs its timers and answers discovery
+                    served = now
                 continue
             if bus.pending():
                 executor.spin_once(timeout_sec=0.0)
@@ -104,6 +112,7 @@ class Host:
             if wait > 0.0:
                 IDLE.set()
                 executor.spin_once(timeout_sec=wait)
+                served = now
                 if clocked:
                     IDLE.clear()
             else:  # the last stretch before a step: a plain sleep, which overshoots less than a wait on the executor

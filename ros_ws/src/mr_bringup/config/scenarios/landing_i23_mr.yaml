@@ -8,6 +8,9 @@ graph:
   h: 5.0e-5
   duration: 0.6
   analysis: {skip_s: 0.0}
+  # one process per node: composed, the strut's numpy step (the graph's whole cost) was measured 2.5x slower
+  # (p50 40 ms against 16 ms a step); docs/performance.md
+  process: per-node
 drop_test:
   ros__parameters:
     model: drop_test
