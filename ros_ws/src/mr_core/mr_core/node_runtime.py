@@ -59,7 +59,7 @@ from mr_core import kernels, ros_io, topics
 from mr_core.block import Block, ParameterError, ParamSpec
 from mr_core.intra_process import IntraProcessBus
 from mr_core.node_params import NODE_PARAMS
-from mr_core.schedule import LockstepSchedule, NodeState, RealtimeSchedule, Role
+from mr_core.schedule import LockstepSchedule, NodeState, RealtimeSchedule, Role, Samples
 
 #: Largest magnitude accepted on any input topic (a sanity bound, SI units).
 INPUT_LIMIT = 1e7
@@ -149,8 +149,8 @@ class BlockNode(Node):
         self.rejected = 0
         self.nonfinite_outputs = 0
         self.published: dict[str, float] = {}
-        self.latency: list[float] = []  # step latencies [s] of the run (bounded below)
-        self.input_ages: list[float] = []  # the oldest held input at each step [s]
+        self.latency = Samples()  # step latencies [s], the last 2^18 steps (preallocated: no growth)
+        self.input_ages = Samples()  # the oldest held input at each step [s]
         self._dds_out: dict[str, bool] = {}  # output -> something outside the process subscribes (_watch_dds)
         self._matched_at = None
         self._last_progress = time.monotonic()
@@ -409,10 +409,9 @@ class BlockNode(Node):
             _busy(slow)
         self.k += 1
         self._publish(out, now_ns)
-        if len(self.latency) < 2_000_000:
-            self.latency.append(time.perf_counter() - t_start)
-            if not self.lockstep and self._live:
-                self.input_ages.append(max(self.input_age(t, now_ns) for t in self._live))
+        self.latency.append(time.perf_counter() - t_start)
+        if not self.lockstep and self._live:
+            self.input_ages.append(max(self.input_age(t, now_ns) for t in self._live))
         self._last_progress = time.monotonic()
         if self.lockstep and self.ROLE is Role.PACER and (self.lockstep_schedule.steps and self.k >= self.steps):
             self._finish()
@@ -547,8 +546,7 @@ class BlockNode(Node):
 
     def diagnostic_values(self) -> dict:
         """Key/values for ``/diagnostics``; subclasses may add their own."""
-        recent = self.latency[-1000:]  # the last second at 1 kHz
-        lat = np.array(recent) * 1e3 if recent else np.zeros(1)
+        lat = self.latency.values(last=1000) * 1e3 if len(self.latency) else np.zeros(1)  # the last second at 1 kHz
         now_ns = time.time_ns()
         ages = {f"input_age_ms.{t}": f"{self.input_age(t, now_ns) * 1e3:.3f}" for t in sorted(self._live)}
         values = {"mode": self.mode, "state": self._state.value, "steps": str(self.k),
@@ -563,8 +561,8 @@ class BlockNode(Node):
 
     def summary(self) -> dict:
         """The node's figures at the end of its run (``$MRS_SUMMARY_DIR/<node>.json``)."""
-        lat = np.array(self.latency) * 1e3 if self.latency else np.zeros(1)
-        ages = np.array(self.input_ages) * 1e3 if self.input_ages else np.zeros(1)
+        lat = self.latency.values() * 1e3 if len(self.latency) else np.zeros(1)
+        ages = self.input_ages.values() * 1e3 if len(self.input_ages) else np.zeros(1)
         out = {"node": self.get_name(), "role": self.ROLE.value, "mode": self.mode, "state": self._state.value,
                "steps": self.k, "error": self._error, "waiting": getattr(self, "waiting", {}),
                "rejected_inputs": self.rejected, "nonfinite_outputs": self.nonfinite_outputs,
@@ -580,7 +578,7 @@ class BlockNode(Node):
                "events": self.events, **self.schedule_counts()}
         sched = self.realtime_schedule
         if sched is not None and sched.start_lateness:
-            late = np.array(sched.start_lateness) * 1e3
+            late = sched.start_lateness.values() * 1e3
             out["start_lateness_ms"] = {"p50": float(np.percentile(late, 50)), "p99": float(np.percentile(late, 99)),
                                         "max": float(late.max())}
         return out

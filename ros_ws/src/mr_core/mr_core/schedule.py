@@ -30,6 +30,8 @@ import enum
 import math
 from collections.abc import Iterable
 
+import numpy as np
+
 
 class Role(enum.Enum):
     """A node's place in the clocking of the graph (DESIGN 4)."""
@@ -46,6 +48,28 @@ class NodeState(enum.Enum):
     RUNNING = "running"
     FINISHED = "finished"
     FAILED = "failed"
+
+
+class Samples:
+    """The last ``size`` values of a per-step statistic in a preallocated array (its pages touched at creation),
+    so a long realtime run's memory does not grow with its length."""
+
+    def __init__(self, size: int = 1 << 18) -> None:
+        self._buf = np.full(size, np.nan)
+        self._n = 0
+
+    def append(self, value: float) -> None:
+        self._buf[self._n % self._buf.size] = value
+        self._n += 1
+
+    def __len__(self) -> int:
+        return min(self._n, self._buf.size)
+
+    def values(self, last: int | None = None) -> np.ndarray:
+        """The kept values, oldest first (the ``last`` of them when given)."""
+        n, size = self._n, self._buf.size
+        kept = self._buf[:n] if n <= size else np.roll(self._buf, -(n % size))
+        return kept[-last:] if last else kept
 
 
 class LockstepSchedule:
@@ -103,7 +127,7 @@ class RealtimeSchedule:
         self.late = 0
         self.caught_up = 0
         self.skipped = 0
-        self.start_lateness: collections.deque[float] = collections.deque(maxlen=1_000_000)
+        self.start_lateness = Samples()
 
     def start(self, t0: float) -> None:
         """Step 0 is due at ``t0``."""

@@ -2,7 +2,7 @@
 
 import pytest
 
-from mr_core.schedule import LockstepSchedule, RealtimeSchedule
+from mr_core.schedule import LockstepSchedule, RealtimeSchedule, Samples
 
 H = 1e-3
 
@@ -94,7 +94,7 @@ def test_realtime_start_lateness_is_recorded_from_the_due_time():
     s = RealtimeSchedule(H, max_catchup=5)
     s.start(1.0)
     run(s, [1.0003])
-    assert s.start_lateness[0] == pytest.approx(3e-4)
+    assert s.start_lateness.values()[0] == pytest.approx(3e-4)
 
 
 def test_realtime_refuses_bad_settings():
@@ -109,3 +109,11 @@ def test_realtime_nothing_due_before_start():
     assert s.take(123.0) == [] and not s.started
     s.start(200.0)
     assert s.take(199.0) == []
+
+
+def test_samples_keep_the_last_values_in_fixed_memory():
+    s = Samples(size=4)
+    assert len(s) == 0 and s.values().size == 0
+    for v in range(6):
+        s.append(float(v))
+    assert len(s) == 4 and s.values().tolist() == [2.0, 3.0, 4.0, 5.0] and s.values(last=2).tolist() == [4.0, 5.0]
