@@ -65,7 +65,7 @@ def test_controller_killed_failsafe_within_watchdog_period(domain, tmp_path, sce
 @pytest.mark.timeout(240)
 @pytest.mark.parametrize("process", ["composed", "per-node"])
 def test_damper_killed_and_restarted_plant_reports_stale_force_and_recovers(domain, tmp_path, process):
-    proc = start_run(domain, "quarter_car_onoff", tmp_path / "bag", "--mode", "realtime", "--duration", "16",
+    proc = start_run(domain, "quarter_car_onoff", tmp_path / "bag", "--mode", "realtime", "--duration", "25",
                      *layout(process, "damper"))
     pid = node_pid(domain, "damper", parent=proc)
     wait_recording(proc, tmp_path / "bag")
