@@ -45,6 +45,9 @@ class Rig:
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
+        end = time.monotonic() + 90.0  # up: imported, kernels compiled or loaded, diagnostics flowing
+        while not self.diag and time.monotonic() < end and self.proc.poll() is None:
+            self.executor.spin_once(timeout_sec=0.1)
 
     def _on_diag(self, msg) -> None:
         for s in msg.status:

@@ -81,6 +81,7 @@ class HilsBridgeNode(LifecycleNodeMixin, BlockNode):
             block.attach(backend)
             block.failsafe_current = self.extra["failsafe_current"]
             block.reset(self.block_params)
+            block.prepare(self.h)  # the simulated rig's loop and its specimen's kernel, before any exchange
         except (BackendError, CalibrationError, ParameterError, ValueError) as exc:
             self.fault = str(exc)
             self.get_logger().error(f"configure failed: {exc}")

@@ -100,7 +100,7 @@ class ServoHydraulicRig:
         self.i = np.zeros(n)
         self._rng = np.random.default_rng(self.p["rig.seed"])
         force = self.specimen.reset(specimen_params, n)["damper/force"]
-        self._kernel = None
+        self._kernel, self._h = None, None  # the next step discretises and prepares the kernel on the new state
         return self._measure(np.broadcast_to(force, (n,)), np.zeros(n, dtype=np.uint32))
 
     def _discretise(self, h: float) -> None:

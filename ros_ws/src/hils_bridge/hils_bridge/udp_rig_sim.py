@@ -60,8 +60,12 @@ class RigServer:
         self.seq = 0
         self.stopping = False
 
-    def serve(self) -> None:
+    def prepare(self) -> None:
+        """Rig at rest, its loop discretised and its specimen's kernel compiled: ready to answer at once."""
         self.station.reset(self.specimen_params, 1)
+        self.station.rig._discretise(self.h)
+
+    def serve(self) -> None:
         self._cache: bytes | None = None
         self._cache_seq = None
         if self.realtime:
@@ -156,7 +160,8 @@ def main(argv=None) -> int:
 
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
-    print(f"udp_rig_sim: serving {json.dumps(info)}", file=sys.stderr, flush=True)
+    server.prepare()
+    print(f"udp_rig_sim: serving {json.dumps(info)}", file=sys.stderr, flush=True)  # the runner waits for it
     server.serve()
     print(f"udp_rig_sim: stopped {json.dumps(server.stats())}", file=sys.stderr, flush=True)
     return 0

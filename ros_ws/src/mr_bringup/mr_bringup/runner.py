@@ -168,6 +168,7 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
         for node, (package, exe) in scenario.companions.items():  # e.g. the bridge's UDP rig target
             procs[f"{node}.{exe}"] = _spawn(executable(package, exe), ["--params-file", str(pfiles[node])],
                                             logs / f"{node}.{exe}.log", env)
+            _wait_serving(procs[f"{node}.{exe}"], logs / f"{node}.{exe}.log", exe)
         if layout[CONTAINER]:
             hosted = [n for n in layout[CONTAINER] if n != "recorder"]
             args = [f"{n}={scenario.nodes[n].kind.node_class}" for n in hosted]
@@ -254,6 +255,15 @@ def bag_events(bag: pathlib.Path, wall_t0: float) -> list[dict]:
     return events
 
 
+def _wait_serving(proc: subprocess.Popen, log: pathlib.Path, exe: str, timeout: float = 120.0) -> None:
+    """A companion (an I/O target the node talks to) is ready once it prints ``<exe>: serving``."""
+    deadline = time.monotonic() + timeout
+    while f"{exe}: serving" not in log.read_text(errors="replace"):
+        if proc.poll() is not None or time.monotonic() > deadline:
+            raise GraphError(f"companion '{exe}' did not start serving: {log.read_text(errors='replace')[-500:]}")
+        time.sleep(0.05)
+
+
 def _spawn(exe: pathlib.Path, args: list[str], log: pathlib.Path, env: dict, prefix=()) -> subprocess.Popen:
     """Start ``exe``; ``prefix`` (from ``MRS_PREFIX_<node>``, e.g. ``ip netns exec ns``) wraps the command."""
     return subprocess.Popen([*prefix, str(exe), *args], stdout=open(log, "w"), stderr=subprocess.STDOUT, env=env,
@@ -265,7 +275,9 @@ def _wait(procs: dict[str, subprocess.Popen], where: dict[str, str], scenario: S
     """Until the pacer finishes; lockstep: any death fails the run; realtime: deaths become events."""
     pacer = where[next(name for name, spec in scenario.nodes.items() if spec.role == "pacer")]
     recorder = where["recorder"]
-    budget = 60.0 + scenario.duration * (20.0 if scenario.mode == "lockstep" else 2.0)
+    # a hang guard: lockstep runs as fast as its slowest step (the landing strut's numpy step takes ~10 ms)
+    budget = 60.0 + (scenario.duration * 20.0 + scenario.steps * 0.02 if scenario.mode == "lockstep"
+                     else scenario.duration * 2.0)
     deadline = time.monotonic() + budget
     events: list[dict] = []
     dead: set[str] = set()
