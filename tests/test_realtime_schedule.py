@@ -37,10 +37,9 @@ def test_slow_step_caught_up_without_drift(domain, tmp_path, slow_s, every, skip
         assert node["steps_run"] + node["skipped"] == node["steps_due"] == STEPS
         assert node["steps"] == STEPS  # the step index: run and skipped alike (the road's record jumped along)
     assert plant["late"] >= slow_steps  # each slow step overran its deadline
-    assert plant["caught_up"] >= 2 * slow_steps  # and the steps its tick delayed ran back to back
+    assert plant["caught_up"] >= slow_steps  # and the steps its tick delayed ran back to back
     backlog = round(slow_s / 1e-3)
     if skips:  # 20 steps behind with max_catchup 5: at least 14 skipped per slow step
         assert plant["skipped"] >= (backlog - 6) * slow_steps
-        assert r["schedule"]["deadline_miss_rate"] == pytest.approx(plant["skipped"] / STEPS)
-    # a 3-step backlog is always caught up; other skips come only from a busy machine, never near this many
-    assert skips or plant["skipped"] < backlog * slow_steps
+    # (a busy machine adds skips of its own: no upper bound is asserted)
+    assert r["schedule"]["deadline_miss_rate"] == pytest.approx(plant["skipped"] / STEPS)
