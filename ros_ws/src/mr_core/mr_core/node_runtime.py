@@ -63,6 +63,9 @@ from mr_core.schedule import LockstepSchedule, NodeState, RealtimeSchedule, Role
 
 #: Largest magnitude accepted on any input topic (a sanity bound, SI units).
 INPUT_LIMIT = 1e7
+#: A node gives up waiting for its peers after this long (or lockstep.timeout_s if longer): a peer process may
+#: compile its kernels first (numba, cold cache: tens of seconds on a busy two-core machine).
+PEER_WAIT_S = 120.0
 
 EVENTS_TOPIC = topics.EVENTS_TOPIC
 SCHEDULE_TOPIC = topics.SCHEDULE_TOPIC
@@ -481,7 +484,7 @@ class BlockNode(Node):
         if self._state is NodeState.WAITING:
             missing = self._unmatched()
             if missing:
-                if now - self._last_progress > max(self.timeout, 30.0):
+                if now - self._last_progress > max(self.timeout, PEER_WAIT_S):
                     self.fail(f"peers never matched: {', '.join(missing)}")
                 return
             if self._matched_at is None:
