@@ -567,7 +567,7 @@ class BlockNode(Node):
         lat = self.latency.values() * 1e3 if len(self.latency) else np.zeros(1)
         ages = self.input_ages.values() * 1e3 if len(self.input_ages) else np.zeros(1)
         out = {"node": self.get_name(), "role": self.ROLE.value, "mode": self.mode, "state": self._state.value,
-               "steps": self.k, "error": self._error, "waiting": getattr(self, "waiting", {}),
+               "steps": self.k, "error": self._error, "waiting": self._waiting(),
                "rejected_inputs": self.rejected, "nonfinite_outputs": self.nonfinite_outputs,
                "stale_events": self.stale_events, "compiled": self._kernel is not None,
                "step_cpu_us": float(np.mean(lat)) * 1e3,  # one thread: a step's wall time is its CPU time
@@ -585,6 +585,14 @@ class BlockNode(Node):
             out["start_lateness_ms"] = {"p50": float(np.percentile(late, 50)), "p99": float(np.percentile(late, 99)),
                                         "max": float(late.max())}
         return out
+
+    def _waiting(self) -> dict[str, list[str]]:
+        """Lockstep: the inputs (and their publishers, where the node timed out) it still waits for."""
+        if getattr(self, "waiting", None):
+            return self.waiting
+        if self.lockstep and self._state is NodeState.RUNNING:
+            return {t: [] for t in self.lockstep_schedule.waiting_for()}
+        return {}
 
     def on_exit(self) -> None:
         """Called once before the node is destroyed (interrupt, finish or failure): logs and writes the summary."""
