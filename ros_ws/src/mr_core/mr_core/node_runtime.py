@@ -114,6 +114,7 @@ class BlockNode(Node):
         self.inputs = self.block_cls.INPUTS
         self.block_params = self._declare(self.block_cls.PARAMS)
         self.extra = self._declare(self.EXTRA_PARAMS)
+        self._t0_outputs: dict | None = None  # the initial tokens from make_block, used once at the start
         self.block: Block | None = self.make_block()
         self._kernel = None
         self.enabled = True  # a lifecycle subclass gates running on its active state
@@ -158,6 +159,8 @@ class BlockNode(Node):
         self._matched_at = None
         self._last_progress = time.monotonic()
         self._t_start: float | None = None
+        self._t_end: float | None = None
+        self.waiting: dict[str, list[str]] = {}  # lockstep: inputs a timed-out step waited for, and publishers
         self._connected = False
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.01, self._supervise, clock=wall)
@@ -523,7 +526,7 @@ class BlockNode(Node):
         self._state = NodeState.RUNNING
         self._t_start = time.monotonic()
         self._last_progress = self._t_start
-        fresh = self.k == 0 and getattr(self, "_t0_outputs", None) is not None
+        fresh = self.k == 0 and self._t0_outputs is not None
         out = self._t0_outputs if fresh else self.block.reset(self.block.params)  # a road's reset takes ~30 ms
         self._t0_outputs = None
         out = {t: np.asarray(v) for t, v in out.items()}
@@ -576,7 +579,7 @@ class BlockNode(Node):
                "input_age_ms": {q: float(np.percentile(ages, p)) for q, p in (("p50", 50), ("p99", 99),
                                                                                ("p999", 99.9))}
                | {"max": float(ages.max())},
-               "run_wall_s": ((getattr(self, "_t_end", None) or time.monotonic()) - self._t_start
+               "run_wall_s": ((self._t_end or time.monotonic()) - self._t_start
                               if self._t_start is not None else 0.0),
                "events": self.events, **self.schedule_counts()}
         sched = self.realtime_schedule
@@ -588,7 +591,7 @@ class BlockNode(Node):
 
     def _waiting(self) -> dict[str, list[str]]:
         """Lockstep: the inputs (and their publishers, where the node timed out) it still waits for."""
-        if getattr(self, "waiting", None):
+        if self.waiting:
             return self.waiting
         if self.lockstep and self._state is NodeState.RUNNING:
             return {t: [] for t in self.lockstep_schedule.waiting_for()}
