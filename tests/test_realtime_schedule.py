@@ -32,14 +32,17 @@ def test_slow_step_caught_up_without_drift(domain, tmp_path, slow_s, every, skip
                   "--bag", str(tmp_path / "bag"), "--no-plots"], domain, timeout=200)
     plant, road = r["nodes"]["plant"], r["nodes"]["road"]
     print({k: plant[k] for k in ("steps_due", "steps_run", "late", "caught_up", "skipped", "start_lateness_ms")})
-    slow_steps = STEPS // every
+    backlog = round(slow_s / 1e-3)
+    slow = [k for k in range(STEPS) if (k + 1) % every == 0]  # the steps the hook slows down
+    slow_steps = len(slow)
+    # the last slow step is the run's last step: nothing comes due after it, so only the others leave a backlog
+    followed = sum(k + backlog < STEPS for k in slow)
     for node in (plant, road):  # every step of the schedule was run or skipped, and the schedule ended on time
         assert node["steps_run"] + node["skipped"] == node["steps_due"] == STEPS
         assert node["steps"] == STEPS  # the step index: run and skipped alike (the road's record jumped along)
     assert plant["late"] >= slow_steps  # each slow step overran its deadline
-    assert plant["caught_up"] >= slow_steps  # and the steps its tick delayed ran back to back
-    backlog = round(slow_s / 1e-3)
+    assert plant["caught_up"] >= followed  # and the steps its tick delayed ran back to back
     if skips:  # 20 steps behind with max_catchup 5: at least 14 skipped per slow step
-        assert plant["skipped"] >= (backlog - 6) * slow_steps
+        assert plant["skipped"] >= (backlog - 6) * followed
     # (a busy machine adds skips of its own: no upper bound is asserted)
     assert r["schedule"]["deadline_miss_rate"] == pytest.approx(plant["skipped"] / STEPS)

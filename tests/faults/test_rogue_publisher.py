@@ -1,6 +1,6 @@
 """Fault: a rogue publisher on every input topic sends NaN, +/-Inf, huge values and wrong-rate bursts
 during a realtime run. No node ever publishes a non-finite value or a current outside [0, I_max].  One
-process per node: every node counts its rejects on /diagnostics.  Composed: the links between the
+process per node: every node counts its rejects (on /diagnostics and in its summary).  Composed: the links between the
 container's nodes are in-process, so the rogue's messages reach no node at all (nothing to reject)."""
 
 from __future__ import annotations
@@ -91,18 +91,20 @@ def test_rogue_publisher_on_every_input(domain, tmp_path, process):
         node.destroy_node()
         rclpy.shutdown(context=ctx)
     code, result, err = finish(proc)
-    rejected = {n: int(diag.get(n, {}).get("rejected_inputs", 0)) for n in INPUTS}
-    nonfinite = {n: int(d.get("nonfinite_outputs", 0)) for n, d in diag.items() if "nonfinite_outputs" in d}
-    print(f"rogue sent {sent} messages; the graph published {seen['messages']} force and current messages while "
-          f"under attack, {len(seen['bad'])} bad; rejects on /diagnostics: {rejected}; non-finite outputs "
-          f"suppressed: {nonfinite}")
     assert code == 0, err[-3000:]
+    # the nodes' own final counts (the summaries); /diagnostics, best effort, carries the same keys
+    rejected = {n: int(result["nodes"][n]["rejected_inputs"]) for n in INPUTS}
+    nonfinite = {n: int(result["nodes"][n]["nonfinite_outputs"]) for n in INPUTS}
+    assert {n for n, d in diag.items() if "rejected_inputs" in d} & set(INPUTS), diag
+    print(f"rogue sent {sent} messages; the graph published {seen['messages']} force and current messages while "
+          f"under attack, {len(seen['bad'])} bad; rejects: {rejected}; non-finite outputs "
+          f"suppressed: {nonfinite}")
     assert seen["messages"] > 200 and seen["bad"] == []
     if process == "per-node":
         assert all(count > 0 for count in rejected.values()), rejected
     else:  # in-process links: the rogue reached nothing
         assert not any(rejected.values()), rejected
-    assert set(nonfinite) >= {"plant", "damper", "controller"} and not any(nonfinite.values()), nonfinite
+    assert not any(nonfinite.values()), nonfinite
     record_fault(f"rogue publisher on every input ({process}): NaN, +/-Inf, 1e300, 1e12, 50-message bursts",
                  f"{sent} rogue messages, 0 non-finite or out-of-limit outputs; rejects counted {rejected}",
                  "none (rejected inputs replaced by the last good value)" if process == "per-node"

@@ -1,8 +1,9 @@
 """Fault: the controller paused (SIGSTOP) for longer than the damper's watchdog period in a realtime run.  The
 damper applies the fail-safe, then the next fresh command, never a queued one: no command older than the
 period is ever applied (the damper's own account, in its summary and in the bag's /diagnostics; commands
-are aged from their source's stamp, and control-path subscriptions keep the freshest sample only).  Both
-process layouts (composed: the controller in its own process)."""
+are aged from their source's stamp, and control-path subscriptions keep the freshest sample only).  The graph
+is composed with the controller in its own process, so the command reaches the damper over DDS (why not one
+process per node: tests/faults/test_node_death_realtime.py)."""
 
 from __future__ import annotations
 
@@ -42,11 +43,9 @@ def command_times(bag) -> np.ndarray:
 
 
 @pytest.mark.timeout(240)
-@pytest.mark.parametrize("process", ["composed", "per-node"])
-def test_paused_controller_no_stale_command_applied(domain, tmp_path, process):
-    layout = ["--process", "per-node"] if process == "per-node" else ["--own-process", "controller"]
+def test_paused_controller_no_stale_command_applied(domain, tmp_path):
     proc = start_run(domain, "quarter_car_onoff", tmp_path / "bag", "--mode", "realtime", "--duration", "7",
-                     *layout)
+                     "--own-process", "controller")
     pid = node_pid(domain, "controller", parent=proc)
     wait_recording(proc, tmp_path / "bag")
     time.sleep(1.0)
@@ -70,7 +69,7 @@ def test_paused_controller_no_stale_command_applied(domain, tmp_path, process):
     assert restored_age <= WATCHDOG_MS  # the command that ended the fail-safe was fresh
     applied_ms = float(result["nodes"]["damper"]["watchdog"]["applied_command_age_max_ms"])
     in_bag = max(float(d["applied_command_age_max_ms"]) for d in damper_diagnostics(result["bag"]))
-    print(f"{process}: oldest command applied {applied_ms:.2f} ms (bag diagnostics {in_bag:.2f} ms); restored by a "
+    print(f"oldest command applied {applied_ms:.2f} ms (bag diagnostics {in_bag:.2f} ms); restored by a "
           f"{restored_age:.1f} ms old command")
     assert in_bag <= applied_ms <= WATCHDOG_MS
     # no burst: after the pause the commands come at the loop's rate, not as a replayed backlog
@@ -81,7 +80,7 @@ def test_paused_controller_no_stale_command_applied(domain, tmp_path, process):
     print(f"commands in the second after the pause: {after.size}; most in any 10 ms: {burst}")
     assert after.size > 0  # commands came again
     assert t_cont - t_stop >= PAUSE_S
-    record_fault(f"SIGSTOP of the controller for {PAUSE_S * 1e3:.0f} ms, realtime ({process})",
+    record_fault(f"SIGSTOP of the controller for {PAUSE_S * 1e3:.0f} ms, realtime (controller in its own process)",
                  f"fail-safe, then a {restored_age:.1f} ms old command; no applied command older than "
                  f"{applied_ms:.1f} ms (watchdog {WATCHDOG_MS:.0f} ms); at most {burst} commands in 10 ms after",
                  "none (the bag is complete)")
