@@ -27,8 +27,8 @@ DURATION = 60.0
 
 def _sweep(n: int, duration: float) -> dict:
     """Run the sweep in this process; the figures as a dict (used by the child process)."""
-    from mr_bringup.engine import simulate
     from mr_bringup.scenario import load_scenario
+    from mr_sim.engine import simulate
 
     scenario = load_scenario("quarter_car_onoff", duration=duration)
     before = _peak_rss_mb()
@@ -54,8 +54,8 @@ def _child(n: int, duration: float) -> dict:
 
 
 def run(results: dict) -> None:
-    from mr_bringup.engine import simulate
     from mr_bringup.scenario import load_scenario
+    from mr_sim.engine import simulate
 
     print("offline engine", file=sys.stderr)
     scenario = load_scenario("quarter_car_onoff", duration=DURATION)

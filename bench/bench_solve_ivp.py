@@ -45,8 +45,8 @@ def _problem(h: float):
     """The scenario at exchange step ``h``, its parameters and its road samples."""
     import yaml
 
-    from mr_bringup.engine import build_blocks, simulate
     from mr_bringup.scenario import parse_scenario, resolve_path
+    from mr_sim.engine import build_blocks, simulate
 
     path = resolve_path("quarter_car_onoff")
     doc = yaml.safe_load(path.read_text())
@@ -111,7 +111,7 @@ def _error(metrics: dict, ref: dict) -> float:
 
 def _engine(scenario, repeat: int = 5):
     """The engine's result and its best wall time of ``repeat`` runs (after one that loads the loop)."""
-    from mr_bringup.engine import simulate
+    from mr_sim.engine import simulate
 
     simulate(scenario, keep=None)
     walls = []

@@ -5,7 +5,7 @@ raw to every data topic, on one EventsExecutor, over Fast DDS, with the graph's 
 ``/clock`` in lockstep) and 22 subscriptions of the contract (plus the recorder's), messages built
 once and reused, no numpy: the rclpy cost of this topology, below which no design that sends
 every signal over DDS can go.  The graph container goes below it by delivering in-process
-(``mr_core.intra_process``); ``bench_ros`` reports both.
+(``mr_runtime.intra_process``); ``bench_ros`` reports both.
 
 * lockstep: synchronous dataflow as fast as it goes (the plant publishes step k when it holds
   the road's and the damper's k-th messages, the road answers ``/clock``, the damper and the

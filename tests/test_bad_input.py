@@ -1,12 +1,12 @@
-"""Must-show: bad input gives a clear error and a non-zero exit, and leaves no result behind."""
+"""Bad input gives a clear error and a non-zero exit, and leaves no result behind."""
 
 import pathlib
 
 import pytest
 import yaml
 
-from graph_util import mrs, needs_install
 from mr_bringup.scenario import ScenarioError, load_scenario, resolve_path
+from mrs_testing.graph_util import mrs, needs_install
 
 BASE = yaml.safe_load(resolve_path("quarter_car_onoff").read_text())
 

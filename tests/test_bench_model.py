@@ -18,7 +18,7 @@ def short(monkeypatch):
 def test_continuous_ode_matches_the_engine_at_a_fine_exchange_step(short):
     """At h = 0.25 ms the sampled-data graph is within 1 % of the continuous model (docs/performance.md);
     the hand-written ODE must reproduce the engine's metrics to that order on the same road."""
-    from mr_bringup.engine import simulate
+    from mr_sim.engine import simulate
 
     scenario, p, z, vz = bench_solve_ivp._problem(bench_solve_ivp.FINE_H)
     ode, _, _ = bench_solve_ivp._solve("RK45", 1e-5, p, z, vz, scenario.h)
@@ -29,7 +29,7 @@ def test_continuous_ode_matches_the_engine_at_a_fine_exchange_step(short):
 
 def test_exchange_delay_grows_the_difference(short):
     """The 1 ms sampled-data model lies further from the continuous one than the 0.25 ms model does."""
-    from mr_bringup.engine import simulate
+    from mr_sim.engine import simulate
 
     errors = []
     for h in (1e-3, bench_solve_ivp.FINE_H):

@@ -1,4 +1,4 @@
-"""Must-show: `colcon build` of a clean tree succeeds; every executable starts and exits on SIGINT."""
+"""`colcon build` of a clean tree succeeds; every executable starts and exits on SIGINT."""
 
 import os
 import pathlib
@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from graph_util import isolated_env
+from mrs_testing.graph_util import isolated_env
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXECUTABLES = {

@@ -1,4 +1,4 @@
-"""Must-show: semi-active strategies never put energy in; the fully active one does when asked.
+"""Semi-active strategies never put energy in; the fully active one does when asked.
 
 Every control path has the one-exchange latency of the Jacobi coupling (DESIGN 4): the force
 the plant feels at step k was commanded from the measurements of step k - 1 (or k - 2).  So the
@@ -11,9 +11,9 @@ than its compressibility spring has stored).  The same-index product F_k v_rel,k
 import numpy as np
 import pytest
 
-from mr_bringup.engine import simulate
 from mr_bringup.scenario import load_scenario
 from mr_damper_model.dynamic_damper import MRDamper
+from mr_sim.engine import simulate
 
 SEMI_ACTIVE = {
     "sdof_ideal_semiactive_skyhook": {},

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from mr_bringup.engine import simulate
 from mr_bringup.scenario import load_scenario
+from mr_sim.engine import simulate
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""Fuzzing (issue 6): every block parameter and the scenario loader get random bad input; each is
+"""Fuzzing: every block parameter and the scenario loader get random bad input; each is
 refused with a reason naming what was wrong and what is allowed, and nothing is half-applied."""
 
 from __future__ import annotations

@@ -4,10 +4,10 @@ and with one process per node alike (the two graphs' bags are identical)."""
 import numpy as np
 import pytest
 
-from graph_util import mrs_json, needs_install
 from mr_analysis.bags import read_bag
 from mr_bringup.scenario import load_scenario
 from mr_core import topics
+from mrs_testing.graph_util import mrs_json, needs_install
 
 pytestmark = [needs_install, pytest.mark.graph]
 DURATION = "3.0"

@@ -8,8 +8,8 @@ import time
 import pytest
 import rclpy
 
-from graph_util import isolated_env, needs_install
 from mr_core import topics
+from mrs_testing.graph_util import isolated_env, needs_install
 
 pytestmark = [needs_install, pytest.mark.graph]
 NODES = {"road", "plant", "damper", "controller", "recorder"}

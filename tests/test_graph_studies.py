@@ -6,7 +6,7 @@ and the fully active benchmark, whose ideal force actuator replaces the damper n
 
 import pytest
 
-from graph_util import mrs_json, needs_install
+from mrs_testing.graph_util import mrs_json, needs_install
 
 pytestmark = [needs_install, pytest.mark.graph]
 

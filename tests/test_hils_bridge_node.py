@@ -1,5 +1,5 @@
-"""Must-show (issue 5): the bridge's lifecycle through the standard services, its watchdog (fail-safe
-within its period, measured), the emergency stop and the clamp counters, on a real bridge process."""
+"""On a real bridge process: the lifecycle runs through the standard services, the watchdog fails safe
+within its period (measured), and the emergency stop and the clamp counters act."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
-from graph_util import call, isolated_env, needs_install
+from mrs_testing.graph_util import call, isolated_env, needs_install
 
 pytestmark = [needs_install, pytest.mark.graph]
 WATCHDOG_S = 0.05

@@ -1,4 +1,4 @@
-"""Must-show (issue 5): the HILS bridge is a drop-in for the damper node, and its UDP path over
+"""The HILS bridge is a drop-in for the damper node, and its UDP path over
 loopback gives the in-process sim backend's result, surviving dropped and corrupted packets."""
 
 from __future__ import annotations
@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 import yaml
 
-from faults_util import record_fault
-from graph_util import mrs_json, needs_install
 from hils_bridge.backends import UdpBackend
 from hils_bridge.chain import HilsBridge
-from hils_util import LossyLink, drive, free_port
 from mr_bringup.scenario import find_scenario_dir, load_scenario, scenario_names
+from mrs_testing.faults_util import record_fault
+from mrs_testing.graph_util import mrs_json, needs_install
+from mrs_testing.hils_util import LossyLink, drive, free_port
 
 BRIDGE = "hils_bridge/hils_bridge_node"
 

@@ -1,4 +1,4 @@
-"""The compiled engine (numba kernels, mr_bringup.compiled_loop) against the numpy blocks it mirrors."""
+"""The compiled engine (numba kernels, mr_sim.compiled_loop) against the numpy blocks it mirrors."""
 
 import os
 import subprocess
@@ -7,9 +7,9 @@ import sys
 import numpy as np
 import pytest
 
-from mr_bringup.engine import build_blocks, simulate
 from mr_bringup.scenario import load_scenario, scenario_names
 from mr_core import kernels
+from mr_sim.engine import build_blocks, simulate
 
 pytestmark = pytest.mark.skipif(not kernels.ENABLED, reason="numba is not importable or MRS_NUMBA=0")
 
@@ -68,8 +68,8 @@ def test_compiled_batch_elements_equal_single_runs():
 
 def test_block_state_continues_with_numpy_step():
     """After a compiled run every block's state is where the numpy steps would have left it."""
-    from mr_analysis.metrics import StreamingMetrics
-    from mr_bringup import compiled_loop
+    from mr_sim import compiled_loop
+    from mr_sim.metrics import StreamingMetrics
 
     scenario = load_scenario("quarter_car_onoff", duration=3.0)
     h = scenario.h
@@ -87,7 +87,7 @@ def test_block_state_continues_with_numpy_step():
 
 def test_disabled_numba_runs_numpy_with_same_numbers():
     """MRS_NUMBA=0 selects the numpy loop everywhere; the metrics agree with the compiled run."""
-    code = ("from mr_bringup.engine import simulate; from mr_bringup.scenario import load_scenario;"
+    code = ("from mr_sim.engine import simulate; from mr_bringup.scenario import load_scenario;"
             "r = simulate(load_scenario('quarter_car_onoff', duration=2.0), keep=None);"
             "print(r.backend, repr(r.metrics['rms_body_acc']))")
     out = subprocess.run([sys.executable, "-c", code], env={**os.environ, "MRS_NUMBA": "0"}, capture_output=True,

@@ -1,4 +1,4 @@
-"""The MR landing gear as a node graph (issue 4 so far): graph = engine, engine = monolithic reference.
+"""The MR landing gear as a node graph: graph = engine, engine = monolithic reference.
 
 Scenario landing_i23_mr (Sec. 3.6.5 worst case: 473 kg, 2.43 m/s, 55 kPa).  The lockstep graph
 (drop-test plant, strut, yield-stress controller, recorder in separate processes) equals the
@@ -9,7 +9,7 @@ efficient than the passive one (Eq. 2-1), and the valve works near its design po
 
 import pytest
 
-from graph_util import mrs_json, needs_install
+from mrs_testing.graph_util import mrs_json, needs_install
 
 pytestmark = [needs_install]
 

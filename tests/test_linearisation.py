@@ -1,4 +1,4 @@
-"""Must-show: feedback linearisation (Fig. 5-6 analogue) and `mrs tune-fl`.
+"""Feedback linearisation makes the damper follow F_d = D v (Fig. 5-6 analogue); `mrs tune-fl` improves its gains.
 
 Under 0-25 Hz broadband displacement (scenario fl_rig, the Sec. 5.4 rig) the force/velocity
 slope of the linearised damper is within 10 % of the set-point gain D for D = 2-10 kNs/m, and
@@ -8,9 +8,9 @@ for D = 20 kNs/m the force saturates below D v at high velocity.
 import numpy as np
 import pytest
 
-from mr_bringup.engine import simulate
 from mr_bringup.scenario import load_scenario
-from mr_bringup.tune_fl import THESIS_B, THESIS_G, tune
+from mr_sim.engine import simulate
+from mr_studies.tune_fl import THESIS_B, THESIS_G, tune
 
 D_VALUES = np.array([2e3, 4e3, 6e3, 8e3, 10e3, 20e3])
 

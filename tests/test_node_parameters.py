@@ -10,7 +10,7 @@ import rclpy
 from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
 from rclpy.parameter import Parameter
 
-from graph_util import call, isolated_env, needs_install
+from mrs_testing.graph_util import call, isolated_env, needs_install
 
 pytestmark = [needs_install]
 

@@ -7,8 +7,8 @@ from __future__ import annotations
 import pytest
 import yaml
 
-from graph_util import mrs_json, needs_install
 from mr_bringup.scenario import resolve_path
+from mrs_testing.graph_util import mrs_json, needs_install
 
 pytestmark = [needs_install, pytest.mark.graph]
 DURATION_S = 5.0

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 import yaml
 
-from graph_util import isolated_env, needs_install
 from hils_bridge.backends import BackendError, UdpBackend
 from hils_bridge.chain import HilsBridge
-from hils_util import drive, free_port
+from mrs_testing.graph_util import isolated_env, needs_install
+from mrs_testing.hils_util import drive, free_port
 
 
 def start_target(tmp_path: pathlib.Path, bridge: str, target: str, key: pathlib.Path | None) -> subprocess.Popen:

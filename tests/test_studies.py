@@ -1,4 +1,4 @@
-"""Must-show: the thesis' qualitative conclusions hold in our chapter 5 studies.
+"""The thesis' qualitative conclusions hold in our chapter 5 studies.
 
 Both studies run end to end (offline engine, vectorised sweeps) with a shorter duration than
 the default; the assertions are the thesis' conclusions (Secs. 5.5.2, 5.6.4, 5.8).
@@ -10,7 +10,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from mr_bringup.studies import quarter_car, sdof
+from mr_studies import quarter_car, sdof
+from mrs_testing import golden_util
 
 DURATION = 20.0
 
@@ -112,3 +113,13 @@ def test_quarter_car_conclusions(qc_result):
         for bench in ("fully_active_modified_skyhook", "ideal_semiactive_modified_skyhook"):
             for mr in ("linearised_modified_skyhook", "onoff_skyhook"):
                 assert r[road][bench]["rms_body_acc"] < r[road][mr]["rms_body_acc"], (road, bench, mr)
+
+
+def test_study_sdof_equals_golden(sdof_result):
+    """The study's JSON is the one recorded before the simulation core moved (tests/golden)."""
+    golden_util.check("study_sdof", sdof_result)
+
+
+def test_study_quarter_car_equals_golden(qc_result):
+    """The study's JSON is the one recorded before the simulation core moved (tests/golden)."""
+    golden_util.check("study_quarter_car", qc_result)

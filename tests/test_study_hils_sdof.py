@@ -1,4 +1,4 @@
-"""Must-show (issue 5): the SDOF HILS study reproduces the thesis' Sec. 6.3.3 conclusions, and
+"""The SDOF HILS study reproduces the thesis' Sec. 6.3.3 conclusions, and
 ``identify-actuator`` recovers the simulated rig's delay (Sec. 6.3.1, Fig. 6-5)."""
 
 from __future__ import annotations
@@ -8,8 +8,9 @@ import pathlib
 
 import pytest
 
-from graph_util import mrs_json, needs_install
-from mr_bringup.studies import hils_sdof
+from mr_studies import hils_sdof
+from mrs_testing import golden_util
+from mrs_testing.graph_util import mrs_json, needs_install
 
 STRATEGIES = ("linearised", "linearised_skyhook", "onoff_skyhook")
 # the thesis' own gain grids (Fig. 6-8): D in 1 kNs/m steps; I_max steps of at most 0.05 A
@@ -82,3 +83,8 @@ def test_identify_actuator_over_udp_equals_sim(domain, tmp_path):
     assert udp["delay_ms"] == pytest.approx(sim["delay_ms"], rel=1e-9)
     assert udp["bandwidth_hz"] == pytest.approx(sim["bandwidth_hz"], rel=1e-9)
     assert plot.stat().st_size > 10_000
+
+
+def test_study_hils_sdof_equals_golden(study):
+    """The study's JSON is the one recorded before the simulation core moved (tests/golden)."""
+    golden_util.check("study_hils_sdof", study)

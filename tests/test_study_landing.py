@@ -1,4 +1,4 @@
-"""Must-show (issue 4): the landing study reproduces Sec. 3.6.
+"""The landing study reproduces Sec. 3.6.
 
 Gap sweep optimum near 0.57 mm with dP_max near 12.2 MPa at Q_max near 2e-3 m^3/s (Sec. 3.6.2),
 soft-impact optimum near 6 kPa (Sec. 3.6.5), MR efficiency above passive, and a lower bulk
@@ -9,7 +9,8 @@ import pathlib
 
 import pytest
 
-from mr_bringup.studies import landing
+from mr_studies import landing
+from mrs_testing import golden_util
 
 
 @pytest.fixture(scope="module")
@@ -51,3 +52,8 @@ def test_outputs(result):
     assert names == {"fig_3_12_gap_sweep.png", "fig_3_16_mr_vs_passive.png", "fig_3_17_bulk_modulus.png",
                      "fig_3_18_soft_impacts.png"}
     assert "0.57 mm" in pathlib.Path(result["report"]).read_text()
+
+
+def test_study_landing_equals_golden(result):
+    """The study's JSON is the one recorded before the simulation core moved (tests/golden)."""
+    golden_util.check("study_landing", result)

@@ -1,4 +1,4 @@
-"""Must-show: the passive SDOF transmissibility from a simulation matches the closed form.
+"""The passive SDOF transmissibility from a simulation matches the closed form.
 
 |(c s + k) / (M s^2 + c s + k)| within 5 % over 1-20 Hz.  The exchange step is 0.2 ms here: the
 damper force reaches the plant one exchange later (DESIGN 4), a phase lag of about 1.5 h that at
@@ -8,8 +8,8 @@ the default h = 1 ms would alone shift |T| at 20 Hz by some 7 %.
 import numpy as np
 
 from mr_analysis.transfer import analytic_sdof_transmissibility, transmissibility
-from mr_bringup.engine import simulate
 from mr_bringup.scenario import load_scenario
+from mr_sim.engine import simulate
 
 
 def test_passive_sdof_transmissibility():

@@ -2,7 +2,7 @@
 
 import pytest
 
-from graph_util import mrs, mrs_json, needs_install
+from mrs_testing.graph_util import mrs, mrs_json, needs_install
 
 pytestmark = [needs_install]
 KEYS = {"stages", "wraps", "coil_width_mm", "gap_mm", "t_a_mm", "t_b_mm", "mean_diameter_mm", "delta", "turns",

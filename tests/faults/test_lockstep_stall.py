@@ -10,8 +10,8 @@ import time
 
 import pytest
 
-from faults_util import finish, node_pid, record_fault, start_run, wait_recording
-from graph_util import needs_install
+from mrs_testing.faults_util import finish, node_pid, record_fault, start_run, wait_recording
+from mrs_testing.graph_util import needs_install
 
 pytestmark = [needs_install, pytest.mark.graph]
 TIMEOUT_S = 10.0  # lockstep.timeout_s, the node runtime's default

@@ -12,8 +12,8 @@ import time
 
 import pytest
 
-from faults_util import finish, node_pid, record_fault, start_run, wait_recording
-from graph_util import mrs_json, needs_install
+from mrs_testing.faults_util import finish, node_pid, record_fault, start_run, wait_recording
+from mrs_testing.graph_util import mrs_json, needs_install
 
 pytestmark = [needs_install, pytest.mark.graph]
 TAG = os.getpid() % 10000

@@ -15,9 +15,9 @@ import time
 
 import pytest
 
-from faults_util import finish, kill, node_pid, record_fault, start_run, wait_recording
-from graph_util import needs_install
 from mr_analysis.bags import read_bag
+from mrs_testing.faults_util import finish, kill, node_pid, record_fault, start_run, wait_recording
+from mrs_testing.graph_util import needs_install
 
 pytestmark = [needs_install, pytest.mark.graph]
 WATCHDOG_MS = 50.0

@@ -14,10 +14,10 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import Float64
 
-from faults_util import record_fault
-from graph_util import isolated_env, mrs_json, needs_install
 from mr_analysis.bags import read_bag
-from mr_core import ros_io
+from mr_runtime import ros_io
+from mrs_testing.faults_util import record_fault
+from mrs_testing.graph_util import isolated_env, mrs_json, needs_install
 
 pytestmark = [needs_install, pytest.mark.graph]
 TOPIC = "plant/body_acceleration"

@@ -14,9 +14,10 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rclpy.executors import SingleThreadedExecutor
 
-from faults_util import finish, record_fault, start_run, wait_recording
-from graph_util import needs_install
-from mr_core import ros_io, topics
+from mr_core import topics
+from mr_runtime import ros_io
+from mrs_testing.faults_util import finish, record_fault, start_run, wait_recording
+from mrs_testing.graph_util import needs_install
 
 pytestmark = [needs_install, pytest.mark.graph]
 GARBAGE = (math.nan, math.inf, -math.inf, 1e300, -1e300, 1e12)

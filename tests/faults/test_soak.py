@@ -9,7 +9,7 @@ import math
 
 import pytest
 
-from graph_util import mrs_json, needs_install
+from mrs_testing.graph_util import mrs_json, needs_install
 
 pytestmark = [needs_install, pytest.mark.graph]
 

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from rosbags.rosbag2 import Reader
 
-from faults_util import finish, node_pid, record_fault, start_run, wait_recording
-from graph_util import needs_install
 from mr_analysis.bags import TYPESTORE
+from mrs_testing.faults_util import finish, node_pid, record_fault, start_run, wait_recording
+from mrs_testing.graph_util import needs_install
 
 pytestmark = [needs_install, pytest.mark.graph]
 WATCHDOG_MS = 50.0

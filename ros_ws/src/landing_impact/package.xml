@@ -8,6 +8,9 @@
   <license>Apache-2.0</license>
 
   <exec_depend>mr_core</exec_depend>
+  <exec_depend>mr_runtime</exec_depend>
+  <exec_depend>mr_sim</exec_depend>
+  <exec_depend>mr_controllers</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
@@ -15,6 +18,7 @@
   <exec_depend>mr_damper_model</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -7,9 +7,12 @@
   <maintainer email="maintainers@mr-suspension.dev">MR suspension maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>mr_core</exec_depend>
+  <exec_depend>mr_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

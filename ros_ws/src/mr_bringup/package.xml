@@ -8,6 +8,8 @@
   <license>Apache-2.0</license>
 
   <exec_depend>mr_core</exec_depend>
+  <exec_depend>mr_runtime</exec_depend>
+  <exec_depend>mr_sim</exec_depend>
   <exec_depend>road_profile</exec_depend>
   <exec_depend>suspension_plant</exec_depend>
   <exec_depend>mr_damper_model</exec_depend>
@@ -16,8 +18,13 @@
   <exec_depend>landing_impact</exec_depend>
   <exec_depend>hils_bridge</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -3,15 +3,10 @@
 <package format="3">
   <name>mr_core</name>
   <version>0.1.0</version>
-  <description>Block protocol, parameters, topic contract and the lockstep/realtime node runtime of every MR node.</description>
+  <description>The pure core of every block: block protocol, parameter specs, topic contract, compiled kernels, command watchdog.</description>
   <maintainer email="maintainers@mr-suspension.dev">MR suspension maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
 

@@ -14,7 +14,8 @@ setup(
     zip_safe=True,
     maintainer='MR suspension maintainers',
     maintainer_email='maintainers@mr-suspension.dev',
-    description='Block protocol, parameters, topic contract and the lockstep/realtime node runtime of every MR node.',
+    description=('The pure core of every block: block protocol, parameter specs, topic contract, compiled kernels, '
+                 'command watchdog.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

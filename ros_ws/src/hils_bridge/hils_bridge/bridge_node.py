@@ -33,20 +33,20 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.lifecycle import LifecycleNodeMixin, LifecycleState, TransitionCallbackReturn
 from std_srvs.srv import Trigger
 
+from hils_bridge import models
 from hils_bridge.backends import BackendError, UdpBackend
 from hils_bridge.calibration import CalibrationError
-from hils_bridge.models import MODELS, NODE_PARAMS
 from hils_bridge.protocol import load_key
 from mr_core.block import ParameterError
-from mr_core.host import run
-from mr_core.node_runtime import BlockNode, SetupError
 from mr_core.watchdog import CommandWatchdog
+from mr_runtime.host import run
+from mr_runtime.node_runtime import BlockNode, SetupError
 
 CURRENT = "damper/current_cmd"
 
 class HilsBridgeNode(LifecycleNodeMixin, BlockNode):
-    MODELS = MODELS
-    EXTRA_PARAMS = NODE_PARAMS
+    MODELS = models.MODELS["damper"]  # a drop-in for the damper node
+    EXTRA_PARAMS = models.NODE_PARAMS["damper"]
     SUPERVISED = (CURRENT,)  # the watchdog's
 
     def __init__(self, name: str, **kwargs) -> None:

@@ -15,8 +15,8 @@ safe state and the ESTOP flag until the block is reset.  Every clamp is counted.
 
 The block runs the in-process ``sim`` backend unless a backend is attached, so the offline
 engine simulates a HILS graph with exactly the numbers of the bridge node (Jacobi element:
-output k+1 from input k; the rig at rest, 0 N, at t0).  :data:`BRIDGE_MODELS` maps the
-damper section's ``model`` to the specimen the simulated rig carries.
+output k+1 from input k; the rig at rest, 0 N, at t0).  :data:`hils_bridge.models.MODELS` maps
+the damper section's ``model`` to the bridge block whose simulated rig carries that specimen.
 """
 
 from __future__ import annotations
@@ -142,7 +142,3 @@ class HilsBridgeViscous(HilsBridge):
     NAME = "hils_bridge_viscous"
     SPECIMEN = ViscousDamper
     PARAMS = LIMIT_PARAMS + RIG_PARAMS + ViscousDamper.PARAMS
-
-
-#: The damper section's ``model`` -> bridge block (the specimen of the simulated rig).
-BRIDGE_MODELS = {"mr_dynamic": HilsBridge, "viscous": HilsBridgeViscous}

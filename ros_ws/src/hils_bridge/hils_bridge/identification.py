@@ -12,7 +12,8 @@ This module reproduces that procedure with numpy/scipy only (no ROS):
 * :func:`broadband_demand` -- the band-limited excitation, sampled at the exchange step ``h``;
 * :func:`frequency_response` -- the H1 estimate ``H1(f) = Pxy(f) / Pxx(f)`` (x = demand, y = measured response),
   its coherence, the coherence-weighted mean delay in a band and the -3 dB bandwidth;
-* :func:`plot_frequency_response` -- a two-panel plot in the style of Fig. 6-5;
+* :func:`hils_bridge.identification_plots.plot_frequency_response` -- a two-panel plot in the style of Fig. 6-5
+  (a separate module, so that importing this one never loads matplotlib);
 * :func:`analytic_response` / :func:`effective_delay_s` -- the rig model used elsewhere (second-order low-pass with
   a given -3 dB bandwidth and damping ratio, a transport delay and optionally the zero-order hold of the demand),
   and :func:`model_frequency_response`, which evaluates that model on a frequency grid through the same delay and
@@ -40,7 +41,6 @@ __all__ = [
     "frequency_response",
     "model_frequency_response",
     "natural_frequency_rad_s",
-    "plot_frequency_response",
 ]
 
 #: Bins with coherence at or below this value are ignored by the delay estimate.
@@ -369,7 +369,7 @@ def model_frequency_response(f_hz, bandwidth_hz: float, damping_ratio: float, tr
 
     ``delay_ms`` and ``bandwidth_hz`` are computed with the same estimators as :func:`frequency_response` (mean phase
     delay over ``band_hz``, first -3 dB crossing), so the result is directly comparable with an identified response
-    and can be passed as the ``reference`` of :func:`plot_frequency_response`.
+    and can be passed as the ``reference`` of :func:`hils_bridge.identification_plots.plot_frequency_response`.
     """
     f = np.asarray(f_hz, dtype=float)
     f = f[f > 0.0]
@@ -379,60 +379,3 @@ def model_frequency_response(f_hz, bandwidth_hz: float, damping_ratio: float, tr
     delay = _weighted_delay_ms(f, _unwrapped_phase_deg(H), coh, band)
     return FrequencyResponse(f_hz=f, H=H, coherence=coh, delay_ms=delay, bandwidth_hz=_bandwidth_hz(f, np.abs(H)),
                              band_hz=band)
-
-
-# ----------------------------------------------------------------------------------------------------------------------
-# Plot
-# ----------------------------------------------------------------------------------------------------------------------
-def plot_frequency_response(fr: FrequencyResponse, path, title: str = "Actuator frequency response (thesis Fig. 6-5)",
-                            reference: FrequencyResponse | None = None) -> None:
-    """Two stacked axes like thesis Fig. 6-5, saved as PNG (dpi 120).
-
-    (a) magnitude ``|x_actual / x_demand|`` (linear, 0-1.5) with the -3 dB level and the bandwidth marked;
-    (b) unwrapped phase in degrees with the pure-delay line ``-360 f dt`` for the identified ``dt``. Both against
-    frequency (0 to the highest analysed bin), with the delay-estimation band shaded and an optional ``reference``
-    response (e.g. :func:`model_frequency_response`) drawn as a second line.
-    """
-    # Object-oriented Agg figure: no pyplot state, no global backend switch, nothing left open afterwards.
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fmax = float(fr.f_hz[-1])
-    lo, hi = fr.band_hz
-    fig = Figure(figsize=(7.0, 6.5))
-    FigureCanvasAgg(fig)
-    ax_m, ax_p = fig.subplots(2, 1, sharex=True)
-    try:
-        for ax in (ax_m, ax_p):
-            ax.axvspan(lo, hi, color="0.9", zorder=0, label=f"delay band {lo:g}-{hi:g} Hz")
-            ax.grid(True, alpha=0.4)
-
-        ax_m.plot(fr.f_hz, fr.magnitude, color="C0", label="identified (H1)")
-        ax_m.axhline(HALF_POWER, color="C3", ls=":", lw=1.0, label="-3 dB (1/$\\sqrt{2}$)")
-        if math.isfinite(fr.bandwidth_hz):
-            ax_m.axvline(fr.bandwidth_hz, color="C3", ls="--", lw=1.0,
-                         label=f"bandwidth {fr.bandwidth_hz:.1f} Hz")
-        if reference is not None:
-            ax_m.plot(reference.f_hz, reference.magnitude, color="C1", lw=1.2, ls="-.", label="reference")
-        ax_m.set_ylim(0.0, 1.5)
-        ax_m.set_ylabel("|x_actual / x_demand|  [-]")
-        ax_m.set_title(f"(a) magnitude\n{title}" if title else "(a) magnitude")
-        ax_m.legend(loc="lower left", fontsize=8)
-
-        ax_p.plot(fr.f_hz, fr.phase_deg, color="C0", label=f"identified, dt = {fr.delay_ms:.2f} ms")
-        f_line = np.linspace(0.0, fmax, 200)
-        ax_p.plot(f_line, -360.0 * f_line * fr.delay_ms * 1e-3, color="k", ls="--", lw=1.0,
-                  label=f"pure delay -360 f dt (dt = {fr.delay_ms:.2f} ms)")
-        if reference is not None:
-            ax_p.plot(reference.f_hz, reference.phase_deg, color="C1", lw=1.2, ls="-.",
-                      label=f"reference, dt = {reference.delay_ms:.2f} ms")
-        ax_p.set_xlim(0.0, fmax)
-        ax_p.set_xlabel("frequency f  [Hz]")
-        ax_p.set_ylabel("phase $\\phi$  [deg]")
-        ax_p.set_title("(b) phase")
-        ax_p.legend(loc="lower left", fontsize=8)
-
-        fig.tight_layout()
-        fig.savefig(path, dpi=120)
-    finally:
-        fig.clear()

@@ -56,7 +56,9 @@ def identify(backend: str = "sim", duration: float = 60.0, h: float = 1e-3, rms:
               "model_delay_ms": model.delay_ms, "h": h, "duration_s": duration, "rms_m": rms,
               "clamped": {c: int(v[0]) for c, v in block.clamped.items()}, "rig_status_seen": block.status_text(True)}
     if plot:
-        identification.plot_frequency_response(fr, plot, reference=model)
+        from hils_bridge.identification_plots import plot_frequency_response
+
+        plot_frequency_response(fr, plot, reference=model)
         result["plot"] = str(plot)
     return result
 

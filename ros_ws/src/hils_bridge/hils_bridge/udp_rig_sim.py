@@ -28,11 +28,10 @@ import time
 import numpy as np
 import yaml
 
-from hils_bridge import protocol
+from hils_bridge import models, protocol
 from hils_bridge.backends import BackendError, parse_address
 from hils_bridge.calibration import CalibrationError, load_calibration
 from hils_bridge.link import PeerLink
-from hils_bridge.models import MODELS, NODE_PARAMS
 from hils_bridge.protocol import DemandFlag, Status
 from hils_bridge.servo_rig import RigStation
 from mr_core.block import ParameterError, resolve_params
@@ -126,12 +125,13 @@ def build(argv=None) -> tuple[RigServer, dict]:
     ap.add_argument("--stale-s", type=float, default=0.05, help="realtime: safe state after this long without demand")
     args, _ros_args = ap.parse_known_args(argv)
     given = _bridge_params(args.params_file, args.node)
-    model = given.pop("model", next(iter(MODELS)))
-    if model not in MODELS:
-        raise ParameterError(f"model = {model!r} is invalid; allowed: {', '.join(MODELS)}")
-    block_cls = MODELS[model]
-    node_specs = {s.name: s for s in NODE_PARAMS}
-    node = resolve_params(NODE_PARAMS, {k: v for k, v in given.items() if k in node_specs}, "udp_rig_sim")
+    bridge_models, node_params = models.MODELS["damper"], models.NODE_PARAMS["damper"]
+    model = given.pop("model", next(iter(bridge_models)))
+    if model not in bridge_models:
+        raise ParameterError(f"model = {model!r} is invalid; allowed: {', '.join(bridge_models)}")
+    block_cls = bridge_models[model]
+    node_specs = {s.name: s for s in node_params}
+    node = resolve_params(node_params, {k: v for k, v in given.items() if k in node_specs}, "udp_rig_sim")
     block_names = {s.name for s in block_cls.PARAMS}
     params = resolve_params(block_cls.PARAMS, {k: v for k, v in given.items() if k in block_names}, "udp_rig_sim")
     h = args.h or float(given.get("h", 1e-3))

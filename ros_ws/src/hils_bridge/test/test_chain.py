@@ -11,7 +11,8 @@ import pytest
 import yaml
 
 from hils_bridge.calibration import default_file
-from hils_bridge.chain import BRIDGE_MODELS, CLAMPS, HilsBridge, HilsBridgeViscous
+from hils_bridge.chain import CLAMPS, HilsBridge, HilsBridgeViscous
+from hils_bridge.models import MODELS
 from hils_bridge.protocol import Status
 from hils_bridge.servo_rig import effective_delay
 
@@ -295,7 +296,7 @@ def test_reset_output_and_batch_shape():
     f = step(block, 0.001, 1.0)
     assert f.shape == (3,) and np.all(np.isfinite(f))
     assert set(block.OUTPUTS) == {"damper/force"}
-    assert BRIDGE_MODELS == {"mr_dynamic": HilsBridge, "viscous": HilsBridgeViscous}
+    assert MODELS == {"damper": {"mr_dynamic": HilsBridge, "viscous": HilsBridgeViscous}}
 
 
 def test_two_identical_runs_are_bitwise_equal():

@@ -15,8 +15,8 @@ from hils_bridge.identification import (
     frequency_response,
     model_frequency_response,
     natural_frequency_rad_s,
-    plot_frequency_response,
 )
+from hils_bridge.identification_plots import plot_frequency_response
 
 H = 1e-3  # exchange step, s
 BANDWIDTH_HZ = 40.0

@@ -26,7 +26,7 @@ substeps; the lock and lift-off conditions are checked after every substep).  If
 extends back to ``x = 0`` (top-out, e.g. in free flight after lift-off) the masses lock again
 with their common momentum.  :func:`monolithic_reference` solves drop test and strut
 (:mod:`mr_damper_model.oleo_strut`) as one stiff ODE with events, :func:`simulate_coupled`
-runs the two blocks in Jacobi exchange as the project's offline engine does.
+runs the two blocks on the project's offline engine (:mod:`mr_sim.engine`), in its Jacobi exchange.
 
 Recommended exchange step: ``h = 2e-4 s`` (5 kHz, :data:`RECOMMENDED_H`) with the strut's default
 10 substeps: the largest of 1e-3, 5e-4, 2e-4, 1e-4 s at which the Jacobi-coupled passive I-23
@@ -50,8 +50,11 @@ from typing import Any
 import numpy as np
 from scipy.integrate import cumulative_trapezoid, solve_ivp
 
+from mr_controllers.yield_stress import YieldStressController
 from mr_core.block import Block, ParameterError, ParamSpec, column, resolve_params
 from mr_damper_model.oleo_strut import OleoStrut, strut_force, strut_model, strut_rhs
+from mr_sim import engine
+from mr_sim.graph import Graph, Node
 
 RECOMMENDED_H = 2e-4
 
@@ -319,33 +322,34 @@ def monolithic_reference(strut_params: Mapping | None, drop_params: Mapping | No
 
 def simulate_coupled(strut_block_params: Mapping | None, drop_params: Mapping | None, h: float = RECOMMENDED_H,
                      tau_y: float = 0.0, t_max: float = 2.0) -> DropRun:
-    """Run :class:`OleoStrut` and :class:`DropTest` in Jacobi exchange until lift-off (batch of one).
+    """Run :class:`OleoStrut` and :class:`DropTest` on the offline engine until lift-off (batch of one).
 
-    Step k: the strut gets the plant's stroke and rate at ``t_k`` and the plant gets the strut
-    force at ``t_k`` (the initial tokens at t0), as in the offline engine.  The strut work is
-    what the plant feels, ``sum F_k (x_{k+1} - x_k)``; the duration interpolates the lift-off
+    The graph of the landing scenarios (the yield stress held at ``tau_y`` by the open-loop
+    controller) in the engine's Jacobi exchange: step k, the strut gets the plant's stroke and rate
+    at ``t_k`` and the plant gets the strut force at ``t_k`` (the initial tokens at t0).  The strut
+    work is what the plant feels, ``sum F_k (x_{k+1} - x_k)``; the duration interpolates the lift-off
     between the last two samples.
     """
-    strut, plant = OleoStrut(), DropTest()
-    bus = {**strut.reset(strut_block_params), **plant.reset(drop_params)}
-    if strut.n != 1 or plant.n != 1:
+    if any(np.size(v) > 1 for params in (strut_block_params, drop_params) for v in (params or {}).values()):
         raise ParameterError("simulate_coupled runs one configuration; use the blocks for batches")
-    bus["landing/yield_stress_cmd"] = np.array([float(tau_y)])
-    names = (*DropTest.OUTPUTS, *OleoStrut.OUTPUTS)
-    rows, extra = [], []
-    for _ in range(int(np.ceil(t_max / h)) + 1):
+    graph = Graph({"drop_test": Node(DropTest, dict(drop_params or {}), "pacer"),
+                   "strut": Node(OleoStrut, dict(strut_block_params or {})),
+                   "strut_controller": Node(YieldStressController, {"tau_y": float(tau_y)})},
+                  h=h, steps=int(np.ceil(t_max / h)))
+    blocks, bus, n = engine.build_blocks(graph)
+    strut, plant = blocks["strut"], blocks["drop_test"]
+    extra = []
+
+    def record(k, bus):
         p1, p2 = strut.pressures
-        rows.append([float(bus[t][0]) for t in names])
         extra.append([float(plant.wheel_velocity[0]), float(p1[0]), float(p2[0]), float(strut.flow_rate[0]),
                       float(plant.locked[0])])
-        if plant.finished:
-            break
-        new = strut.step({t: bus[t] for t in OleoStrut.INPUTS}, h)
-        new.update(plant.step({t: bus[t] for t in DropTest.INPUTS}, h))
-        bus.update(new)
-    else:
+
+    names = (*DropTest.OUTPUTS, *OleoStrut.OUTPUTS)
+    result = engine.run(graph, blocks, bus, n, keep=names, observe=record)
+    if not plant.finished:
         raise RuntimeError(f"simulate_coupled: no lift-off by t_max = {t_max} s")
-    data = dict(zip((n.removeprefix("landing/") for n in names), np.array(rows).T))
+    data = {t.removeprefix("landing/"): result.series[t] for t in names}
     data.update(zip(("wheel_velocity", "P1", "P2", "Q", "locked"), np.array(extra).T))
     x = data["strut_displacement"]
     data["strut_work"] = np.concatenate([[0.0], np.cumsum(data["strut_force"][:-1] * np.diff(x))])

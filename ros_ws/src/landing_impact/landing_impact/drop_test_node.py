@@ -3,14 +3,14 @@
     ros2 run landing_impact drop_test_node --ros-args -p m_p:=473.0 -p V_sink:=2.43 -p h:=5e-5
 """
 
-from landing_impact.models import MODELS
-from mr_core.host import run
-from mr_core.node_runtime import BlockNode
-from mr_core.schedule import Role
+from landing_impact import models
+from mr_runtime.host import run
+from mr_runtime.node_runtime import BlockNode
+from mr_runtime.schedule import Role
 
 
 class DropTestNode(BlockNode):
-    MODELS = MODELS
+    MODELS = models.MODELS["drop_test"]
     ROLE = Role.PACER
 
 

@@ -9,7 +9,7 @@ import numpy as np
 from mr_analysis import plots as plots_mod
 from mr_analysis.bags import read_bag
 from mr_analysis.landing import landing_metrics
-from mr_analysis.metrics import metrics_from_series
+from mr_sim.metrics import metrics_from_series
 
 
 def bag_metrics(data: dict, h: float, skip_s: float) -> dict:

@@ -8,6 +8,7 @@ print ``error: ...`` on stderr and exit with code 2.
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import json
 import pathlib
 import shutil
@@ -80,7 +81,7 @@ def schedule_report(scenario, summaries: dict) -> dict:
 def cmd_sim(args) -> dict:
     from mr_analysis.analyze import analyze_bag
     from mr_analysis.bags import BagWriter
-    from mr_bringup.engine import simulate
+    from mr_sim.engine import simulate
 
     scenario = load_scenario(args.scenario, mode="lockstep", duration=args.duration)
     bag = pathlib.Path(args.bag) if args.bag else _default_bag(scenario.name, "sim")
@@ -108,7 +109,8 @@ def cmd_analyze(args) -> dict:
 
 
 def cmd_road(args) -> dict:
-    from road_profile.psd_road import MPH, ROAD_CLASSES, fit_psd, generate_profile, plot_profile
+    from road_profile.psd_road import MPH, ROAD_CLASSES, fit_psd, generate_profile
+    from road_profile.psd_road_plots import plot_profile
 
     if args.profile not in ROAD_CLASSES:
         raise ParameterError(f"unknown profile '{args.profile}'; allowed: {', '.join(ROAD_CLASSES)}")
@@ -129,7 +131,8 @@ def cmd_road(args) -> dict:
 
 
 def cmd_damper_fv(args) -> dict:
-    from mr_damper_model.sine_test import plot_loops, sine_response, summary
+    from mr_damper_model.sine_response import sine_response, summary
+    from mr_damper_model.sine_response_plots import plot_loops
 
     resp = sine_response(args.current, args.freq, args.amp_mm)
     out = summary(resp)
@@ -144,7 +147,8 @@ def cmd_demo(args) -> dict:
 
 
 def cmd_valve_size(args) -> dict:
-    from mr_damper_model.valve_design import PRESETS, plot_design_sweep, size_valve
+    from mr_damper_model.valve_design import PRESETS, size_valve
+    from mr_damper_model.valve_design_plots import plot_design_sweep
 
     if args.preset not in PRESETS:
         raise ParameterError(f"unknown preset '{args.preset}'; allowed: {', '.join(PRESETS)}")
@@ -164,16 +168,28 @@ def cmd_drop(args) -> dict:
     return summary
 
 
-STUDIES = {"sdof": "mr_bringup.studies.sdof", "quarter-car": "mr_bringup.studies.quarter_car",
-           "landing": "mr_bringup.studies.landing", "hils-sdof": "mr_bringup.studies.hils_sdof"}
+#: Entry-point groups through which packages above this one add verbs (mr_studies declares its studies
+#: and the force-generator tuning there), so the command line does not depend on them.
+STUDY_GROUP, TOOL_GROUP = "mrs.studies", "mrs.tools"
+
+
+def plugins(group: str) -> dict[str, importlib.metadata.EntryPoint]:
+    """The installed entry points of ``group`` by name (a study: a module with ``run(out, duration)``)."""
+    return {ep.name: ep for ep in importlib.metadata.entry_points(group=group)}
+
+
+def plugin(group: str, name: str):
+    """The module registered as ``name`` in ``group``; a clear error when its package is not installed."""
+    found = plugins(group)
+    if name not in found:
+        raise ValueError(f"no '{name}' in the installed {group} entry points ({', '.join(found) or 'none'}): "
+                         "build the workspace with its mr_studies package (./mrs build)")
+    return found[name].load()
 
 
 def cmd_study(args) -> dict:
-    import importlib
-
-    module = importlib.import_module(STUDIES[args.name])
     out = pathlib.Path(args.out or f"runs/study-{args.name}")
-    return module.run(out, duration=args.duration)
+    return plugin(STUDY_GROUP, args.name).run(out, duration=args.duration)
 
 
 def cmd_identify_actuator(args) -> dict:
@@ -205,9 +221,7 @@ def cmd_bag_repair(args) -> dict:
 
 
 def cmd_tune_fl(args) -> dict:
-    from mr_bringup.tune_fl import tune
-
-    return tune(args.scenario, duration=args.duration)
+    return plugin(TOOL_GROUP, "tune-fl").tune(args.scenario, duration=args.duration)
 
 
 def cmd_list(args) -> dict:
@@ -276,7 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = verb("study", cmd_study, "a thesis study end to end on the offline engine (vectorised sweeps), "
               "with JSON, PNG figures and report.md")
-    sp.add_argument("name", choices=tuple(STUDIES),
+    sp.add_argument("name", choices=tuple(sorted(plugins(STUDY_GROUP))),
                     help="sdof (Sec. 5.5), quarter-car (5.6), landing (3.6), hils-sdof (6.3)")
     sp.add_argument("--out", help="output directory (default runs/study-NAME)")
     sp.add_argument("--duration", type=float, help="override every run's duration [s] (default: scenarios')")
@@ -344,7 +358,7 @@ def human(verb: str, result: dict) -> None:
         for plot in result["plots"]:
             print(f"plot: {plot}")
     elif verb == "demo":
-        print(demo_mod.comparison_table(result["passive"], result["controlled"]))
+        print(demo_mod.comparison_table(result["passive"], result["controlled"], result["headings"]))
         print(f"\nreport: {result['report']}\nbags: {', '.join(result['bags'])}")
     else:
         for k, v in result.items():

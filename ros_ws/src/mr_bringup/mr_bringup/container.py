@@ -5,7 +5,7 @@ this is a static host: the nodes are named on the command line and built at star
 with its own name, parameters (from the one params file, by node name), topics, services and
 diagnostics, so outside tools see the same graph as with one process per node.  Lifecycle nodes
 (the HILS bridge) live here too.  Contract topics between composed nodes go in-process
-(:mod:`mr_core.intra_process`); everything else, and every topic another process subscribes to,
+(:mod:`mr_runtime.intra_process`); everything else, and every topic another process subscribes to,
 goes over Fast DDS as usual.  With ``--recorder`` the bag recorder is composed too: it gets the
 samples in-process and writes the bag on a thread of its own.
 
@@ -27,16 +27,16 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.utilities import remove_ros_args
 
 from mr_core.block import ParameterError
-from mr_core.host import Host
-from mr_core.intra_process import IntraProcessBus
-from mr_core.node_runtime import SetupError
-from mr_core.schedule import NodeState, Role
+from mr_runtime.host import Host
+from mr_runtime.intra_process import IntraProcessBus
+from mr_runtime.node_runtime import SetupError
+from mr_runtime.schedule import NodeState, Role
 
 USAGE = "usage: graph_container NAME=module:Class ... [--recorder] --ros-args --params-file FILE"
 
 
 def node_class(path: str):
-    """``module:Class`` -> the class (a :class:`mr_core.node_runtime.BlockNode` subclass)."""
+    """``module:Class`` -> the class (a :class:`mr_runtime.node_runtime.BlockNode` subclass)."""
     module, _, cls = path.partition(":")
     try:
         return getattr(importlib.import_module(module), cls)

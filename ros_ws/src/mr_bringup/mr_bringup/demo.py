@@ -1,7 +1,8 @@
 """``mrs demo``: the passive and the on/off skyhook quarter car as ROS graphs, compared.
 
 Writes under ``OUT`` (default ``runs/demo``): one bag per scenario, time-history and PSD plots
-(each run against the passive reference) and ``report.md`` with the comparison table.
+(each run against the passive reference) and ``report.md`` with the comparison table.  Every
+parameter the report names is read from the scenarios that ran.
 """
 
 from __future__ import annotations
@@ -12,7 +13,8 @@ import sys
 
 from mr_analysis.analyze import analyze_bag
 from mr_bringup.runner import run_graph
-from mr_bringup.scenario import load_scenario
+from mr_bringup.scenario import Scenario, load_scenario
+from mr_core.block import resolve_params
 
 SCENARIOS = {"passive": "quarter_car_passive", "controlled": "quarter_car_onoff"}
 ROWS = (("rms_body_acc", "RMS body acceleration", "m/s^2"), ("rms_tyre_force", "RMS dynamic tyre force", "N"),
@@ -20,9 +22,25 @@ ROWS = (("rms_body_acc", "RMS body acceleration", "m/s^2"), ("rms_tyre_force", "
         ("peak_tyre_force", "peak dynamic tyre force", "N"), ("peak_travel", "peak suspension travel", "m"))
 
 
-def comparison_table(passive: dict, controlled: dict) -> str:
-    lines = ["| metric | passive (C_p 2 kNs/m) | on/off skyhook (MR, 0.08 A) | change |",
-             "|---|---:|---:|---:|"]
+def param(scenario: Scenario, node: str, name: str):
+    """The value of ``node``'s parameter ``name`` in ``scenario``: as given, else the block's default."""
+    spec = scenario.nodes[node]
+    known = {s.name for s in spec.block_cls.PARAMS}
+    given = {k: v for k, v in spec.params.items() if k in known}
+    return resolve_params(spec.block_cls.PARAMS, given, f"{scenario.name}: {node}")[name]
+
+
+def labels(passive: Scenario, controlled: Scenario) -> tuple[str, str]:
+    """Column headings of the comparison: the passive damping and the controlled run's law and current limit."""
+    strategy = param(controlled, "controller", "strategy").replace("_", " ")
+    return (f"passive (C_p {param(passive, 'damper', 'C_p') / 1e3:g} kNs/m)",
+            f"{strategy} (MR, {param(controlled, 'controller', 'I_max'):g} A)")
+
+
+def comparison_table(passive: dict, controlled: dict, headings: tuple[str, str] | None = None) -> str:
+    """The metrics side by side (``headings``: the two columns' titles, :func:`labels`)."""
+    left, right = headings or (f"passive ({SCENARIOS['passive']})", f"controlled ({SCENARIOS['controlled']})")
+    lines = [f"| metric | {left} | {right} | change |", "|---|---:|---:|---:|"]
     for key, label, unit in ROWS:
         p, c = passive[key], controlled[key]
         lines.append(f"| {label} [{unit}] | {p:.4g} | {c:.4g} | {100.0 * (c - p) / p:+.1f} % |")
@@ -32,24 +50,28 @@ def comparison_table(passive: dict, controlled: dict) -> str:
 def run_demo(out: pathlib.Path, mode: str = "lockstep", duration: float | None = None) -> dict:
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir(parents=True)
-    results, bags = {}, []
+    results, bags, scenarios = {}, [], {}
     for role, name in SCENARIOS.items():
-        scenario = load_scenario(name, mode=mode, duration=duration)
+        scenario = scenarios[role] = load_scenario(name, mode=mode, duration=duration)
         print(f"[demo] {role}: {name} ({scenario.duration:g} s, {scenario.mode}) ...", file=sys.stderr)
         run = run_graph(scenario, out / name, log=lambda m: print(f"[demo]   {m}", file=sys.stderr))
         reference = str(out / SCENARIOS["passive"]) if role == "controlled" else None
         results[role] = analyze_bag(run.bag, skip_s=scenario.skip_s, reference=reference)
         bags.append(str(run.bag))
         print(f"[demo]   done in {run.wall_s:.1f} s wall", file=sys.stderr)
-    table = comparison_table(results["passive"]["metrics"], results["controlled"]["metrics"])
+    passive, controlled = scenarios["passive"], scenarios["controlled"]
+    headings = labels(passive, controlled)
+    table = comparison_table(results["passive"]["metrics"], results["controlled"]["metrics"], headings)
     plots = [p for r in results.values() for p in r["plots"]]
+    layout = ("composed in one graph container, intra-process links" if passive.process == "composed"
+              else "one process per node, over Fast DDS")
     report = out / "report.md"
     report.write_text(
-        "# MR suspension demo: quarter car on a motorway\n\n"
-        "Quarter car of thesis Table 5-2 on the Table 5-3 motorway (70 mph), each run a ROS 2 graph "
-        "(road, plant, damper, controller and recorder in separate processes, lockstep over Fast DDS).\n"
-        "Passive: ideal viscous damper C_p = 2 kNs/m.  Controlled: the dynamic MR damper model with "
-        "on/off skyhook control (Eqs. 5-3/5-4, alpha = 0, I_max = 0.08 A; the Table 5-4 operating point).\n"
+        f"# MR suspension demo: {passive.description}\n\n"
+        f"Each run a ROS 2 graph ({', '.join(passive.nodes)} and the recorder; {layout}; {passive.mode}, "
+        f"h = {passive.h * 1e3:g} ms, {passive.duration:g} s, metrics after {passive.skip_s:g} s).\n"
+        f"Passive ({SCENARIOS['passive']}): {passive.description}.  Controlled ({SCENARIOS['controlled']}): "
+        f"{controlled.description}; alpha = {param(controlled, 'controller', 'alpha'):g}.\n"
         "Negative change = better than passive.  The thesis reports (Sec. 5.6.4, motorway) a 3 % reduction "
         "of RMS body acceleration, 4 % worse RMS wheel contact force and 13 % better working space for on/off "
         "control; our damper parameters are not the thesis' (see docs/damper_model.md).\n\n"
@@ -57,4 +79,4 @@ def run_demo(out: pathlib.Path, mode: str = "lockstep", duration: float | None =
         + "\n\n## Bags\n\n" + "\n".join(f"- `{b}`" for b in bags) + "\n")
     print(f"[demo] report: {report}", file=sys.stderr)
     return {"passive": results["passive"]["metrics"], "controlled": results["controlled"]["metrics"],
-            "bags": bags, "report": str(report)}
+            "bags": bags, "report": str(report), "headings": list(headings)}

@@ -1,9 +1,11 @@
-"""Launch descriptions for ``ros2 launch mr_bringup <scenario>.launch.py`` (full ROS 2 installs).
+"""Launch descriptions for ``ros2 launch mr_bringup scenario.launch.py scenario:=NAME|PATH`` (full ROS 2 installs).
 
 The launch file reads the same scenario file as ``mrs run`` and starts the same executables
-with the same parameters (including the lockstep peer counts), plus the bag recorder.
-Arguments: ``bag:=DIR`` (default ``runs/<scenario>-launch``), ``mode:=lockstep|realtime``,
-``duration:=S``.
+with the same parameters (including the lockstep peer counts), plus the bag recorder, each node
+in its own process.
+Arguments: ``scenario:=NAME|PATH`` (a shipped scenario or a scenario YAML file; required),
+``bag:=DIR`` (default ``runs/<scenario>-launch``), ``mode:=lockstep|realtime``, ``duration:=S``
+(defaults: the scenario file's).
 """
 
 from __future__ import annotations
@@ -13,26 +15,41 @@ from mr_bringup.scenario import load_scenario
 from mr_core import topics
 
 
-def nodes_for(scenario_name: str, bag: str, mode: str | None = None, duration: float | None = None) -> list:
-    """``launch_ros`` Node actions of the scenario's graph (recorder first)."""
-    from launch_ros.actions import Node
+def node_specs(scenario_name: str, bag: str | None = None, mode: str | None = None,
+               duration: float | None = None) -> list[dict]:
+    """Keyword arguments of the ``launch_ros`` Node actions of the scenario's graph (recorder first).
 
+    ``scenario_name`` is a shipped scenario's name or a path to a scenario file; ``bag`` defaults to
+    ``runs/<scenario>-launch``.
+    """
     scenario = load_scenario(scenario_name, mode=mode, duration=duration)
     peers = peer_counts(scenario, recording=True)
-    actions = [Node(package="mr_bringup", executable="bag_recorder", name="recorder", output="screen",
-                    parameters=[{"bag": bag, "topics": [topics.absolute(t) for t in scenario.topics()],
-                                 "mode": scenario.mode, "h": scenario.h, "steps": scenario.steps}])]
+    specs = [dict(package="mr_bringup", executable="bag_recorder", name="recorder", output="screen",
+                  parameters=[{"bag": bag or f"runs/{scenario.name}-launch",
+                               "topics": [topics.absolute(t) for t in scenario.topics()],
+                               "mode": scenario.mode, "h": scenario.h, "steps": scenario.steps}])]
     for node, (package, exe) in scenario.companions.items():  # read their node's parameters, as in mrs run
-        actions.append(Node(package=package, executable=exe, name=f"{node}_{exe}", output="screen",
-                            parameters=[node_parameters(scenario.nodes[node], scenario, peers)]))
+        specs.append(dict(package=package, executable=exe, name=f"{node}_{exe}", output="screen",
+                          parameters=[node_parameters(scenario.nodes[node], scenario, peers)]))
     for name, spec in scenario.nodes.items():
-        actions.append(Node(package=spec.package, executable=spec.executable, name=name, output="screen",
-                            parameters=[node_parameters(spec, scenario, peers)]))
-    return actions
+        specs.append(dict(package=spec.package, executable=spec.executable, name=name, output="screen",
+                          parameters=[node_parameters(spec, scenario, peers)]))
+    return specs
 
 
-def generate(scenario_name: str):
-    """A LaunchDescription with ``bag``, ``mode`` and ``duration`` launch arguments."""
+def nodes_for(scenario_name: str, bag: str | None = None, mode: str | None = None,
+              duration: float | None = None) -> list:
+    """``launch_ros`` Node actions of the scenario's graph (recorder first), see :func:`node_specs`."""
+    from launch_ros.actions import Node
+
+    return [Node(**spec) for spec in node_specs(scenario_name, bag, mode, duration)]
+
+
+def generate(scenario_name: str | None = None):
+    """A LaunchDescription with ``scenario``, ``bag``, ``mode`` and ``duration`` launch arguments.
+
+    ``scenario`` is required unless ``scenario_name`` gives its default.
+    """
     from launch import LaunchDescription
     from launch.actions import DeclareLaunchArgument, OpaqueFunction
     from launch.substitutions import LaunchConfiguration
@@ -40,11 +57,15 @@ def generate(scenario_name: str):
     def setup(context):
         mode = LaunchConfiguration("mode").perform(context) or None
         duration = LaunchConfiguration("duration").perform(context)
-        return nodes_for(scenario_name, LaunchConfiguration("bag").perform(context), mode,
+        return nodes_for(LaunchConfiguration("scenario").perform(context),
+                         LaunchConfiguration("bag").perform(context) or None, mode,
                          float(duration) if duration else None)
 
+    scenario_default = {} if scenario_name is None else {"default_value": scenario_name}
     return LaunchDescription([
-        DeclareLaunchArgument("bag", default_value=f"runs/{scenario_name}-launch", description="output bag"),
+        DeclareLaunchArgument("scenario", **scenario_default,
+                              description="a shipped scenario's name or a path to a scenario YAML file"),
+        DeclareLaunchArgument("bag", default_value="", description="output bag (default: runs/<scenario>-launch)"),
         DeclareLaunchArgument("mode", default_value="", description="lockstep or realtime (default: scenario)"),
         DeclareLaunchArgument("duration", default_value="", description="duration [s] (default: scenario)"),
         OpaqueFunction(function=setup),

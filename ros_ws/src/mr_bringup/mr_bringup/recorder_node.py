@@ -1,11 +1,11 @@
 """Bag recorder node: every graph topic to a rosbag2 bag (DESIGN 6).
 
 In the graph container (the default) the recorder takes the graph's samples in-process, as
-floats, and serialises them itself (:mod:`mr_core.cdr`, byte for byte what rclpy would); on its
+floats, and serialises them itself (:mod:`mr_runtime.cdr`, byte for byte what rclpy would); on its
 own (``ros2 run``, or ``--process per-node``) it subscribes over DDS and stores the raw CDR.
 Either way the callbacks only queue ``(topic, log time, bytes)``: a writer thread puts them in
 the bag, so disk writes and compression never run on the executor thread, and only while the
-host waits for its next step (:data:`mr_core.host.IDLE`).
+host waits for its next step (:data:`mr_runtime.host.IDLE`).
 
 lockstep
     The k-th message of each data topic (and of /clock) is logged at sim time k h; messages past
@@ -40,9 +40,10 @@ from rclpy.node import Node
 from rclpy.task import Future
 
 from mr_analysis.bags import BagWriter
-from mr_core import cdr, host, ros_io, topics
-from mr_core.host import Host
-from mr_core.intra_process import IntraProcessBus
+from mr_core import topics
+from mr_runtime import cdr, host, ros_io
+from mr_runtime.host import Host
+from mr_runtime.intra_process import IntraProcessBus
 
 #: The writer waits at most this long for the host to be idle before it writes a batch.
 WRITE_WAIT_S = 0.02

@@ -4,17 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from hils_bridge.models import MODELS as BRIDGE_MODELS
-from hils_bridge.models import NODE_PARAMS as BRIDGE_NODE_PARAMS
-from landing_impact.models import MODELS as DROP_MODELS
-from mr_controllers.models import MODELS as CONTROLLER_MODELS
-from mr_controllers.models import YIELD_MODELS
+from hils_bridge import models as hils_bridge_models
+from landing_impact import models as landing_impact_models
+from mr_controllers import models as mr_controllers_models
 from mr_core.block import Block, ParamSpec
-from mr_damper_model.models import MODELS as DAMPER_MODELS
-from mr_damper_model.models import NODE_PARAMS as DAMPER_NODE_PARAMS
-from mr_damper_model.models import STRUT_MODELS
-from road_profile.models import MODELS as ROAD_MODELS
-from suspension_plant.models import MODELS as PLANT_MODELS
+from mr_damper_model import models as mr_damper_model_models
+from road_profile import models as road_profile_models
+from suspension_plant import models as suspension_plant_models
 
 
 @dataclass(frozen=True)
@@ -30,18 +26,21 @@ class NodeKind:
 
 #: Scenario section name -> node kind.  The section name is also the ROS node name.
 NODE_KINDS = {
-    "road": NodeKind("road_profile", "road_node", "source", ROAD_MODELS, node_class="road_profile.road_node:RoadNode"),
-    "plant": NodeKind("suspension_plant", "plant_node", "pacer", PLANT_MODELS,
+    "road": NodeKind("road_profile", "road_node", "source", road_profile_models.MODELS["road"],
+                     node_class="road_profile.road_node:RoadNode"),
+    "plant": NodeKind("suspension_plant", "plant_node", "pacer", suspension_plant_models.MODELS["plant"],
                       node_class="suspension_plant.plant_node:PlantNode"),
-    "damper": NodeKind("mr_damper_model", "mr_damper_node", "element", DAMPER_MODELS, DAMPER_NODE_PARAMS,
+    "damper": NodeKind("mr_damper_model", "mr_damper_node", "element", mr_damper_model_models.MODELS["damper"],
+                       mr_damper_model_models.NODE_PARAMS["damper"],
                        node_class="mr_damper_model.damper_node:DamperNode"),
-    "controller": NodeKind("mr_controllers", "controller_node", "element", CONTROLLER_MODELS,
+    "controller": NodeKind("mr_controllers", "controller_node", "element", mr_controllers_models.MODELS["controller"],
                            node_class="mr_controllers.controller_node:ControllerNode"),
-    "drop_test": NodeKind("landing_impact", "drop_test_node", "pacer", DROP_MODELS,
+    "drop_test": NodeKind("landing_impact", "drop_test_node", "pacer", landing_impact_models.MODELS["drop_test"],
                           node_class="landing_impact.drop_test_node:DropTestNode"),
-    "strut": NodeKind("mr_damper_model", "strut_node", "element", STRUT_MODELS,
+    "strut": NodeKind("mr_damper_model", "strut_node", "element", mr_damper_model_models.MODELS["strut"],
                       node_class="mr_damper_model.strut_node:StrutNode"),
-    "strut_controller": NodeKind("mr_controllers", "yield_controller_node", "element", YIELD_MODELS,
+    "strut_controller": NodeKind("mr_controllers", "yield_controller_node", "element",
+                                 mr_controllers_models.MODELS["strut_controller"],
                                  node_class="mr_controllers.yield_controller_node:YieldControllerNode"),
 }
 
@@ -49,7 +48,8 @@ NODE_KINDS = {
 #: The HILS bridge has the damper node's topics and parameters (DESIGN 3), so a scenario swaps
 #: the simulated damper for the rig with one line, ``graph.nodes.damper``.
 ALTERNATIVES = {
-    ("damper", "hils_bridge/hils_bridge_node"): NodeKind("hils_bridge", "hils_bridge_node", "element", BRIDGE_MODELS,
-                                                          BRIDGE_NODE_PARAMS, lifecycle=True,
+    ("damper", "hils_bridge/hils_bridge_node"): NodeKind("hils_bridge", "hils_bridge_node", "element",
+                                                          hils_bridge_models.MODELS["damper"],
+                                                          hils_bridge_models.NODE_PARAMS["damper"], lifecycle=True,
                                                           node_class="hils_bridge.bridge_node:HilsBridgeNode"),
 }

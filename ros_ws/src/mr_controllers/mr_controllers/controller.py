@@ -28,14 +28,11 @@ import numpy as np
 
 from mr_controllers import laws
 from mr_controllers.delay_line import DelayLine, delay_samples
+from mr_controllers.laws import HONOURS_ALPHA, STRATEGIES
 from mr_core import kernels
 from mr_core.block import Block, ParamSpec, column
 
-FORCE_GENERATOR = ("linearised", "linearised_skyhook", "linearised_modified_skyhook")
-FULLY_ACTIVE = ("fully_active_skyhook", "fully_active_modified_skyhook")
-IDEAL_SEMIACTIVE = ("ideal_semiactive_skyhook", "ideal_semiactive_modified_skyhook")
 SENSED = ("plant/body_velocity", "plant/wheel_velocity", "damper/velocity")  # delayed by sensor_delay_s
-STRATEGIES = ("passive", "open_loop", "onoff_skyhook", *FORCE_GENERATOR, *FULLY_ACTIVE, *IDEAL_SEMIACTIVE)
 
 
 class Controller(Block):
@@ -96,7 +93,7 @@ class Controller(Block):
         return {**out, **{t: line(out[t]) for t, line in commanded.items()}}
 
     def prepare(self, h: float) -> None:
-        """With virtual-sensor delays (HILS) the delays stay numpy and the law runs compiled (:func:`_law_kernel`,
+        """With virtual-sensor delays (HILS) the delays stay numpy and the law runs compiled (:func:`laws.law_kernel`,
         the same arithmetic as :meth:`kernel`): built and compiled here, before a realtime run starts."""
         p = self.params
         if not kernels.ENABLED or not (p["sensor_delay_s"] or p["command_delay_s"]):
@@ -104,7 +101,7 @@ class Controller(Block):
         state = self._law_state()
         ins = tuple(np.zeros(self.n) for _ in self.INPUTS)
         outs = tuple(np.zeros(self.n) for _ in self.OUTPUTS)
-        fn = _law_kernel.compiled
+        fn = laws.law_kernel.compiled
         fn(state, ins, outs, h)
         self._law_k = (fn, state, ins, outs)
 
@@ -116,83 +113,37 @@ class Controller(Block):
         return {t: o.copy() for t, o in zip(self.OUTPUTS, outs)}
 
     def kernel(self, h: float) -> kernels.Kernel | None:
-        """The compiled law (:func:`_law_kernel`); none with virtual-sensor delays (a HILS setting)."""
+        """The compiled law (:func:`laws.law_kernel`); none with virtual-sensor delays (a HILS setting)."""
         p = self.params
         if p["sensor_delay_s"] or p["command_delay_s"]:
             return None
-        return kernels.Kernel(_law_kernel, self._law_state())
+        return kernels.Kernel(laws.law_kernel, self._law_state())
+
+    def _law_args(self) -> tuple:
+        """The strategy code and gains of :func:`laws.law`: alpha is 0 unless the strategy honours it."""
+        p = self.params
+        alpha = p["alpha"] if self._strategy in HONOURS_ALPHA else 0.0
+        return STRATEGIES.index(self._strategy), alpha, p["I_max"], p["I_ol"], p["D"], p["G"], p["B"]
 
     def _law_state(self) -> tuple:
         """The law kernel's constants: strategy code and gains, per batch element."""
-        p = self.params
-        code = STRATEGIES.index(self._strategy)
-        alpha = p["alpha"] if code in _ALPHA_CODES else 0.0
-        gains = tuple(column(v, self.n) for v in (alpha, p["I_max"], p["I_ol"], p["D"], p["G"], p["B"]))
-        return (np.array([code]), *gains)
+        code, *gains = self._law_args()
+        return (np.array([code]), *(column(v, self.n) for v in gains))
 
     def _law(self, inputs):
-        p = self.params
-        strategy = self._strategy
+        """:func:`laws.law` on the batch arrays (the numpy path of :meth:`step`)."""
         v_c = inputs["plant/body_velocity"]
-        v_rel = inputs["damper/velocity"]
         n = max(self.n, np.size(v_c))
-        zero = np.zeros(n)
-        alpha = p["alpha"] if strategy.endswith("modified_skyhook") or strategy == "onoff_skyhook" else 0.0
-        if strategy == "linearised":
-            s = v_rel
-        else:
-            s = laws.modified_skyhook_velocity(v_c, v_rel, alpha)
-        if strategy == "onoff_skyhook":
-            return {"damper/current_cmd": _col(laws.onoff_current(v_c, v_rel, alpha, p["I_max"]), n),
-                    "damper/force_demand": zero}
-        if strategy in FORCE_GENERATOR:
-            f_d = p["D"] * s
-            current = laws.force_generator_current(f_d, inputs["damper/force"], v_rel, p["G"], p["B"], p["I_max"])
-            return {"damper/current_cmd": _col(current, n), "damper/force_demand": _col(f_d, n)}
-        if strategy in FULLY_ACTIVE:
-            return {"damper/current_cmd": zero, "damper/force_demand": _col(p["D"] * s, n)}
-        if strategy in IDEAL_SEMIACTIVE:
-            return {"damper/current_cmd": zero,
-                    "damper/force_demand": _col(laws.semi_active_clip(p["D"] * s, v_rel), n)}
-        current = column(p["I_ol"], n) if strategy == "open_loop" else zero
-        return {"damper/current_cmd": current, "damper/force_demand": zero}
+        current, demand = laws.law(*self._law_args(), v_c, inputs["damper/velocity"], inputs["damper/force"])
+        return {"damper/current_cmd": _col(current, n), "damper/force_demand": _col(demand, n)}
 
 
 def _col(x, n: int) -> np.ndarray:
-    return np.broadcast_to(np.asarray(x, dtype=float), (n,))
-
-
-#: Strategy codes of the compiled law (indices into STRATEGIES) that honour ``alpha``.
-_ALPHA_CODES = tuple(i for i, s in enumerate(STRATEGIES) if s.endswith("modified_skyhook") or s == "onoff_skyhook")
-_OPEN_LOOP, _ONOFF, _LINEARISED = (STRATEGIES.index(s) for s in ("open_loop", "onoff_skyhook", "linearised"))
-_FG = tuple(STRATEGIES.index(s) for s in FORCE_GENERATOR)
-_FA = tuple(STRATEGIES.index(s) for s in FULLY_ACTIVE)
-_IS = tuple(STRATEGIES.index(s) for s in IDEAL_SEMIACTIVE)
-
-
-@kernels.kernel
-def _law_kernel(state, inputs, outputs, h):
-    """:meth:`Controller._law` per batch element (compiled by numba); the equations are in ``laws``."""
-    code_, alpha, i_max, i_ol, gain_d, gain_g, gain_b = state
-    code = code_[0]
-    v_c, _, v_rel, force = inputs
-    current, demand = outputs
-    for i in range(v_c.size):
-        s = v_rel[i] if code == _LINEARISED else alpha[i] * v_rel[i] + (1.0 - alpha[i]) * v_c[i]
-        cur, f_d = 0.0, 0.0
-        if code == _ONOFF:
-            cur = i_max[i] if s * v_rel[i] > 0.0 else 0.0
-        elif code in _FG:
-            f_d = gain_d[i] * s
-            mag = abs(f_d)
-            if f_d * v_rel[i] > 0.0:
-                cur = min(max(gain_g[i] * (mag + gain_b[i] * (mag - abs(force[i]))), 0.0), i_max[i])
-        elif code in _FA:
-            f_d = gain_d[i] * s
-        elif code in _IS:
-            f_d = gain_d[i] * s
-            f_d = f_d if f_d * v_rel[i] > 0.0 else 0.0
-        elif code == _OPEN_LOOP:
-            cur = i_ol[i]
-        current[i] = cur
-        demand[i] = f_d
+    """``x`` (a scalar, ``(1,)`` or ``(n,)``) as a read-only ``(n,)`` float array: a view when it is one already (the
+    law may return a parameter), else filled (cheaper than ``np.broadcast_to`` at batch size one)."""
+    if type(x) is np.ndarray and x.shape == (n,) and x.dtype == np.float64:
+        x = x.view()
+    else:
+        x = np.full(n, x, dtype=float)
+    x.flags.writeable = False
+    return x

@@ -5,13 +5,13 @@ Gains and the strategy can be changed while running::
     ros2 param set /controller I_max 0.5
 """
 
-from mr_controllers.models import MODELS
-from mr_core.host import run
-from mr_core.node_runtime import BlockNode
+from mr_controllers import models
+from mr_runtime.host import run
+from mr_runtime.node_runtime import BlockNode
 
 
 class ControllerNode(BlockNode):
-    MODELS = MODELS
+    MODELS = models.MODELS["controller"]
 
 
 def main(args=None):

@@ -3,13 +3,13 @@
     ros2 param set /strut_controller tau_y 6000.0
 """
 
-from mr_controllers.models import YIELD_MODELS
-from mr_core.host import run
-from mr_core.node_runtime import BlockNode
+from mr_controllers import models
+from mr_runtime.host import run
+from mr_runtime.node_runtime import BlockNode
 
 
 class YieldControllerNode(BlockNode):
-    MODELS = YIELD_MODELS
+    MODELS = models.MODELS["strut_controller"]
 
 
 def main(args=None):

@@ -1,1 +1,2 @@
-"""Block protocol, parameters, topic contract and the lockstep/realtime node runtime of every MR node."""
+"""Pure core of every block: the block protocol, parameter specs, the topic contract, compiled kernels and the
+command watchdog.  Imports no rclpy (docs/architecture.md)."""

@@ -8,17 +8,17 @@ the commanded current as soon as fresh commands arrive again.
 
 from diagnostic_msgs.msg import DiagnosticStatus
 
-from mr_core.host import run
-from mr_core.node_runtime import BlockNode
 from mr_core.watchdog import CommandWatchdog
-from mr_damper_model.models import MODELS, NODE_PARAMS
+from mr_damper_model import models
+from mr_runtime.host import run
+from mr_runtime.node_runtime import BlockNode
 
 CURRENT = "damper/current_cmd"
 
 
 class DamperNode(BlockNode):
-    MODELS = MODELS
-    EXTRA_PARAMS = NODE_PARAMS
+    MODELS = models.MODELS["damper"]
+    EXTRA_PARAMS = models.NODE_PARAMS["damper"]
     SUPERVISED = (CURRENT,)  # the watchdog's
 
     def __init__(self, name, **kwargs):

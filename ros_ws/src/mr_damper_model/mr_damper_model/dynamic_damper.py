@@ -66,7 +66,6 @@ spring deflection accordingly), the fluid momentum ``2 m_f u / dt`` and ``I_eff`
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -123,7 +122,6 @@ class MRDamper(Block):
         self._x2_end = column(params["x0"], n)    # piston position assumed at the end of the last step
         self._mom = np.zeros(n)                   # fluid momentum 2 m_f u / dt, u = x1'
         self._i_eff = np.zeros(n)
-        self._r, self._c, self._tmp = np.empty(n), np.empty(n), np.empty(n)
         return {"damper/force": np.zeros(n)}
 
     def _prepare(self, h: float) -> None:
@@ -146,36 +144,24 @@ class MRDamper(Block):
 
         Works on the spring force ``y = k (x2 - x1)`` with its known ramp ``k v t`` removed and on
         the momentum ``p = 2 m_f u / dt``, so that each substep is, with ``R = p + y + k v (j + 1/2) dt``:
-        ``s w = R - clip(beta R, -F_y, F_y)``, ``p+ = 2 (2 m_f / dt) w - p``, ``y+ = y - k dt w``.
+        ``s w = R - clip(beta R, -F_y, F_y)``, ``p+ = 2 (2 m_f / dt) w - p``, ``y+ = y - k dt w``
+        (:func:`_substep`, shared with the compiled step).
         """
         if h != self._h:
             self._prepare(h)
-        p, add, sub, mul = self._p, np.add, np.subtract, np.multiply
+        p = self._p
         x2 = np.asarray(inputs["damper/displacement"], dtype=float)
         v = np.asarray(inputs["damper/velocity"], dtype=float)
-        i_cmd = np.minimum(np.maximum(inputs["damper/current_cmd"], 0.0), p["I_max"])
-        di = self._i_eff - i_cmd                  # exact lag: I = I_cmd + di exp(-(t - t_k) / tau)
-        self._i_eff = i_cmd + di * self._lag_end
-        fy = np.tanh(self._lag_mid * (di * self._inv_isat) + i_cmd * self._inv_isat)
-        fy *= p["F_ysat"]
-        fy += p["F_y0"]                           # F_y at the substep midpoints, (n_sub, n)
+        i_cmd, di, self._i_eff = _lagged_current(self._i_eff, inputs["damper/current_cmd"], p["I_max"], self._lag_end)
+        fy = _yield_force(self._lag_mid, di, i_cmd, self._inv_isat, p["F_ysat"], p["F_y0"])  # midpoints, (n_sub, n)
         kh = self._kdt2 * v
-        ramp = self._odd * kh                     # k v (j + 1/2) dt
         y = self._force + p["k"] * (x2 - self._x2_end)
-        mom, r, c, tmp, beta, g1, g3 = self._mom, self._r, self._c, self._tmp, self._beta, self._g1, self._g3
-        for ramp_j, fy_j, nfy_j in zip(ramp, fy, -fy):
-            add(mom, y, out=r)
-            add(r, ramp_j, out=r)
-            mul(r, beta, out=c)
-            np.minimum(c, fy_j, out=c)
-            np.maximum(c, nfy_j, out=c)
-            sub(r, c, out=r)                      # r = s w, w the midpoint fluid velocity
-            mul(g1, r, out=tmp)
-            sub(tmp, mom, out=mom)
-            mul(g3, r, out=tmp)
-            sub(y, tmp, out=y)
+        mom = self._mom
+        for ramp_j, fy_j in zip(self._odd * kh, fy):  # ramp k v (j + 1/2) dt
+            mom, y = _substep(mom, y, ramp_j, fy_j, self._beta, self._g1, self._g3)
         y += (2.0 * self._n_sub) * kh             # restore the ramp: + k v h
-        add(x2, v * h, out=self._x2_end)
+        np.add(x2, v * h, out=self._x2_end)
+        self._mom[...] = mom
         self._force = y
         return {"damper/force": y.copy()}
 
@@ -192,27 +178,44 @@ class MRDamper(Block):
         return kernels.Kernel(_step_kernel, state)
 
 
+@kernels.jitable
+def _lagged_current(i_eff, i_cmd, i_max, lag_end) -> tuple:
+    """``(I_cmd, di, I_eff(t + h))``: the command clipped to [0, I_max], the lag's offset ``di = I_eff - I_cmd``
+    (exact lag: ``I = I_cmd + di exp(-(t - t_k) / tau)``) and the lagged current at the end of the step."""
+    i_cmd = np.minimum(np.maximum(i_cmd, 0.0), i_max)
+    di = i_eff - i_cmd
+    return i_cmd, di, i_cmd + di * lag_end
+
+
+@kernels.jitable
+def _yield_force(lag, di, i_cmd, inv_isat, f_ysat, f_y0):
+    """``F_y = F_y0 + F_ysat tanh(I / I_sat)`` at the lagged current ``I = I_cmd + di lag`` (N)."""
+    return np.tanh(lag * (di * inv_isat) + i_cmd * inv_isat) * f_ysat + f_y0
+
+
+@kernels.jitable
+def _substep(mom, y, ramp, fy, beta, g1, g3) -> tuple:
+    """One implicit-midpoint substep of :meth:`MRDamper.step`: the new momentum ``p`` and spring force ``y``."""
+    r = mom + y + ramp
+    r = r - np.maximum(np.minimum(r * beta, fy), -fy)  # r = s w, w the midpoint fluid velocity
+    return g1 * r - mom, y - g3 * r
+
+
 @kernels.kernel
 def _step_kernel(state, inputs, outputs, h):
-    """:meth:`MRDamper.step` per batch element, in the same order of operations (compiled by numba)."""
+    """:meth:`MRDamper.step` per batch element, with the same functions (compiled by numba)."""
     force, x2_end, mom, i_eff, k, fy0, fysat, inv_isat, i_max, kdt2, beta, g1, g3, lag_mid, lag_end, odd = state
     x2, v, cmd = inputs
     out = outputs[0]
     n_sub = odd.size
     for i in range(out.size):
-        i_cmd = min(max(cmd[i], 0.0), i_max[i])
-        di = i_eff[i] - i_cmd
-        i_eff[i] = i_cmd + di * lag_end[i]
+        i_cmd, di, i_eff[i] = _lagged_current(i_eff[i], cmd[i], i_max[i], lag_end[i])
         kh = kdt2[i] * v[i]
         y = force[i] + k[i] * (x2[i] - x2_end[i])
         m = mom[i]
         for j in range(n_sub):
-            fy = math.tanh(lag_mid[j, i] * (di * inv_isat[i]) + i_cmd * inv_isat[i]) * fysat[i] + fy0[i]
-            r = m + y + odd[j] * kh
-            c = max(min(r * beta[i], fy), -fy)
-            r = r - c
-            m = g1[i] * r - m
-            y = y - g3[i] * r
+            fy = _yield_force(lag_mid[j, i], di, i_cmd, inv_isat[i], fysat[i], fy0[i])
+            m, y = _substep(m, y, odd[j] * kh, fy, beta[i], g1[i], g3[i])
         y += (2.0 * n_sub) * kh
         x2_end[i] = x2[i] + v[i] * h
         mom[i] = m

@@ -1,15 +1,25 @@
-"""Damper blocks the damper node can run (its ``model`` parameter) and its node parameters."""
+"""Blocks of the damper node and of the shock strut node, and the damper node's parameters.
 
+Registry convention (the same in every package's ``models.py``; :mod:`mr_bringup.registry` reads it):
+
+* ``MODELS: dict[str, dict[str, type[Block]]]`` -- node kind (the scenario section and ROS node name of
+  :data:`mr_bringup.registry.NODE_KINDS`, or the section a drop-in of ``ALTERNATIVES`` replaces) ->
+  {value of the node's ``model`` parameter -> block class}; a kind's first model is its default.
+* ``NODE_PARAMS: dict[str, tuple[ParamSpec, ...]]`` -- node kind -> node-level parameters (those of the
+  node, not of its block); kinds without any are omitted.
+"""
+
+from mr_core.block import Block, ParamSpec
 from mr_core.watchdog import WATCHDOG_PARAMS
 from mr_damper_model.dynamic_damper import MRDamper
 from mr_damper_model.ideal_actuator import IdealActuator
 from mr_damper_model.oleo_strut import OleoStrut
 from mr_damper_model.viscous_damper import ViscousDamper
 
-MODELS = {"mr_dynamic": MRDamper, "viscous": ViscousDamper, "ideal_actuator": IdealActuator}
+MODELS: dict[str, dict[str, type[Block]]] = {
+    "damper": {"mr_dynamic": MRDamper, "viscous": ViscousDamper, "ideal_actuator": IdealActuator},
+    "strut": {"oleo_strut": OleoStrut},
+}
 
-#: Shock strut blocks the strut node can run.
-STRUT_MODELS = {"oleo_strut": OleoStrut}
-
-#: Node parameters of the damper node: its command watchdog (realtime mode, DESIGN 7).
-NODE_PARAMS = WATCHDOG_PARAMS
+#: The damper node's command watchdog (realtime mode, DESIGN 7).
+NODE_PARAMS: dict[str, tuple[ParamSpec, ...]] = {"damper": WATCHDOG_PARAMS}

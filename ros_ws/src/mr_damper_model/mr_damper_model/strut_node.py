@@ -3,13 +3,13 @@
     ros2 run mr_damper_model strut_node --ros-args -p flow_element:=mr_valve -p h:=5e-5
 """
 
-from mr_core.host import run
-from mr_core.node_runtime import BlockNode
-from mr_damper_model.models import STRUT_MODELS
+from mr_damper_model import models
+from mr_runtime.host import run
+from mr_runtime.node_runtime import BlockNode
 
 
 class StrutNode(BlockNode):
-    MODELS = STRUT_MODELS
+    MODELS = models.MODELS["strut"]
 
 
 def main(args=None):

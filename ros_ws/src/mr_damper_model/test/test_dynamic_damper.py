@@ -5,7 +5,7 @@ import pytest
 
 from mr_core.block import ParameterError
 from mr_damper_model.dynamic_damper import MRDamper
-from mr_damper_model.sine_test import sine_response, summary
+from mr_damper_model.sine_response import sine_response, summary
 from mr_damper_model.viscous_damper import ViscousDamper
 
 M_ISO, K_ISO = 115.0, 113.5e3          # thesis Sec. 5.5.1 mass-isolator

@@ -26,7 +26,8 @@ from mr_damper_model.magnetic_circuit import (
     sweep,
     tune_gap,
 )
-from mr_damper_model.valve_design import PRESETS, design, plot_design_sweep, preset, size_valve
+from mr_damper_model.valve_design import PRESETS, design, preset, size_valve
+from mr_damper_model.valve_design_plots import plot_design_sweep
 
 KEYS = ("stages", "wraps", "coil_width_mm", "gap_mm", "t_a_mm", "t_b_mm", "mean_diameter_mm", "delta", "turns",
         "B_s_T", "current_A", "power_W", "dP_mpa", "control_ratio", "reynolds", "tau_ms", "valve_mass_kg",

@@ -475,5 +475,5 @@ def _numbers(path: Path, owner: str, line: int, row: list[str], width: int) -> l
     raise ParameterError(f"{owner}: CSV file '{path}' line {line}: {problem}; allowed: {width} numbers per line")
 
 
-MODELS_EXTRA = {"filtered_noise": FilteredNoise, "sine": Sine, "bump": Bump, "csv": CsvReplay}
-"""The test-signal blocks, to be merged into :data:`road_profile.models.MODELS`."""
+EXCITATIONS = {"filtered_noise": FilteredNoise, "sine": Sine, "bump": Bump, "csv": CsvReplay}
+"""The test-signal blocks by model name (the road node's are :data:`road_profile.models.MODELS` ``["road"]``)."""

@@ -1,6 +1,18 @@
-"""Excitation blocks the road node can run (its ``model`` parameter)."""
+"""Excitation blocks the road node can run (its ``model`` parameter).
 
-from road_profile.excitations import MODELS_EXTRA
+Registry convention (the same in every package's ``models.py``; :mod:`mr_bringup.registry` reads it):
+
+* ``MODELS: dict[str, dict[str, type[Block]]]`` -- node kind (the scenario section and ROS node name of
+  :data:`mr_bringup.registry.NODE_KINDS`, or the section a drop-in of ``ALTERNATIVES`` replaces) ->
+  {value of the node's ``model`` parameter -> block class}; a kind's first model is its default.
+* ``NODE_PARAMS: dict[str, tuple[ParamSpec, ...]]`` -- node kind -> node-level parameters (those of the
+  node, not of its block); kinds without any are omitted.
+"""
+
+from mr_core.block import Block, ParamSpec
+from road_profile.excitations import EXCITATIONS
 from road_profile.psd_road import PsdRoad
 
-MODELS = {"psd": PsdRoad, **MODELS_EXTRA}
+MODELS: dict[str, dict[str, type[Block]]] = {"road": {"psd": PsdRoad, **EXCITATIONS}}
+
+NODE_PARAMS: dict[str, tuple[ParamSpec, ...]] = {}

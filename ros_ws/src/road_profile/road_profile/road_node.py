@@ -3,14 +3,14 @@
     ros2 run road_profile road_node --ros-args -p profile:=motorway -p seed:=1
 """
 
-from mr_core.host import run
-from mr_core.node_runtime import BlockNode
-from mr_core.schedule import Role
-from road_profile.models import MODELS
+from mr_runtime.host import run
+from mr_runtime.node_runtime import BlockNode
+from mr_runtime.schedule import Role
+from road_profile import models
 
 
 class RoadNode(BlockNode):
-    MODELS = MODELS
+    MODELS = models.MODELS["road"]
     ROLE = Role.SOURCE
 
 

@@ -6,8 +6,8 @@ from scipy.signal import csd, freqz, lfilter, sosfilt, welch
 
 from mr_core.block import ParameterError
 from road_profile.excitations import (
+    EXCITATIONS,
     FIR_CUTOFF_GAIN_DB,
-    MODELS_EXTRA,
     SHAPES,
     Bump,
     CsvReplay,
@@ -318,7 +318,7 @@ def test_outputs_are_read_only(block):
         out["road/displacement"][0] = 1.0
 
 
-def test_models_extra_names():
-    assert {name: cls.NAME for name, cls in MODELS_EXTRA.items()} == {name: name for name in MODELS_EXTRA}
+def test_excitation_names():
+    assert {name: cls.NAME for name, cls in EXCITATIONS.items()} == {name: name for name in EXCITATIONS}
     assert all(cls.OUTPUTS == ("road/displacement", "road/velocity") and cls.INPUTS == ()
-               for cls in MODELS_EXTRA.values())
+               for cls in EXCITATIONS.values())

@@ -11,9 +11,9 @@ from road_profile.psd_road import (
     PsdRoad,
     fit_psd,
     generate_profile,
-    plot_profile,
     temporal_psd,
 )
+from road_profile.psd_road_plots import plot_profile
 
 DT = 1e-3
 N = 200_000  # 200 s at 1 kHz

@@ -3,14 +3,14 @@
     ros2 run suspension_plant plant_node --ros-args -p model:=quarter_car -p steps:=30000
 """
 
-from mr_core.host import run
-from mr_core.node_runtime import BlockNode
-from mr_core.schedule import Role
-from suspension_plant.models import MODELS
+from mr_runtime.host import run
+from mr_runtime.node_runtime import BlockNode
+from mr_runtime.schedule import Role
+from suspension_plant import models
 
 
 class PlantNode(BlockNode):
-    MODELS = MODELS
+    MODELS = models.MODELS["plant"]
     ROLE = Role.PACER
 
 

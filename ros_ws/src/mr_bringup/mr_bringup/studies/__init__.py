@@ -1,1 +1,0 @@
-"""Thesis studies run end to end on the offline engine (``mrs study NAME``)."""

@@ -1,0 +1,136 @@
+"""The offline engine: a graph's blocks wired in-process with the graph's schedule (DESIGN 2).
+
+Every block is a Jacobi element (output k+1 from input k; initial tokens at t0), exactly as the
+lockstep ROS graph fires them, so one scenario gives the same numbers both ways.  The run ends at
+the scenario's duration or when the plant block reports ``finished`` (e.g. tyre lift-off).  Blocks are
+vectorised: ``simulate(..., batch={"controller": {"I_max": np.linspace(0, 1, 1000)}})`` runs a
+thousand configurations as one batch.  Histories are kept only for the topics asked for
+(``keep``); metrics are streamed, so memory scales with the batch, not the duration.
+
+The graph is any :class:`mr_sim.graph.GraphLike` (a :class:`mr_sim.graph.Graph`, or a scenario of
+``mr_bringup``): the engine imports no model package and no rclpy, so any package can run blocks on
+it.  :func:`simulate` is :func:`build_blocks` then :func:`run`; a caller that wants to read the blocks'
+own state while the run goes (e.g. the drop tool's pressures) calls the two itself.
+
+When every block has a compiled kernel (:mod:`mr_core.kernels`, numba) the same loop runs
+compiled (:mod:`mr_sim.compiled_loop`), tens of times faster at small batches; ``backend =
+"numpy"`` forces the Python loop (it is also used with ``observe`` and for blocks without
+kernels).  Both give the same numbers to rounding (tests/test_kernels.py, tests/test_kernel_contract.py).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mr_core import topics
+from mr_core.block import Block, ParameterError, batch_size
+from mr_sim import compiled_loop
+from mr_sim.graph import GraphLike
+from mr_sim.metrics import StreamingMetrics
+
+
+@dataclass
+class SimResult:
+    steps: int
+    h: float
+    metrics: dict
+    series: dict[str, np.ndarray] = field(default_factory=dict)
+    backend: str = "numpy"  # the loop that ran: "compiled" (numba kernels) or "numpy"
+
+    def frames(self, graph: GraphLike) -> dict[str, str]:
+        """frame_id of each stamped topic: the node that publishes it."""
+        return {t: name for name, spec in graph.nodes.items() for t in spec.block_cls.OUTPUTS}
+
+
+def build_blocks(graph: GraphLike, batch: dict | None = None) -> tuple[dict[str, Block], dict, int]:
+    """Reset every block of the graph; ``batch`` maps node -> {param: array} overrides.
+
+    Returns the blocks, the bus of initial tokens and the batch size.
+    """
+    batch = batch or {}
+    unknown = set(batch) - set(graph.nodes)
+    if unknown:
+        raise ParameterError(f"batch overrides for unknown node(s) {', '.join(sorted(unknown))}")
+    merged = {name: {**spec.params, **batch.get(name, {})} for name, spec in graph.nodes.items()}
+    n = batch_size({f"{a}.{b}": np.asarray(v) for a, p in batch.items() for b, v in p.items()
+                    if np.ndim(v) == 1})
+    blocks, bus = {}, {}
+    for name, spec in graph.nodes.items():
+        block = spec.block_cls()
+        params = {k: v for k, v in merged[name].items() if k in {s.name for s in block.PARAMS}}
+        out = block.reset(params, n)
+        blocks[name] = block
+        bus.update({t: np.broadcast_to(v, (n,)) for t, v in out.items()})
+    return blocks, bus, n
+
+
+def simulate(graph: GraphLike, batch: dict | None = None, keep: Iterable[str] | None = "all",
+             progress: Callable[[int, int], None] | None = None,
+             observe: Callable[[int, dict], None] | None = None, backend: str = "auto") -> SimResult:
+    """Run the graph offline.
+
+    ``keep``: "all", None or a list of topics to keep histories of; ``observe(k, bus)`` is called
+    with the messages of every step k (for streamed statistics); ``progress(k, steps)`` about
+    a hundred times per run; ``backend``: "auto" (compiled where possible) or "numpy".
+    """
+    blocks, bus, n = build_blocks(graph, batch)
+    return run(graph, blocks, bus, n, keep, progress, observe, backend)
+
+
+def run(graph: GraphLike, blocks: dict[str, Block], bus: dict, n: int, keep: Iterable[str] | None = "all",
+        progress: Callable[[int, int], None] | None = None,
+        observe: Callable[[int, dict], None] | None = None, backend: str = "auto") -> SimResult:
+    """Run ``blocks`` (as :func:`build_blocks` made them for ``graph``) from the initial tokens ``bus``.
+
+    Runs steps 0..``graph.steps``, or until the pacer block's ``finished`` turns true (e.g. tyre
+    lift-off); the blocks are advanced in place.  Arguments as :func:`simulate`.
+    """
+    if backend not in ("auto", "numpy"):
+        raise ValueError(f"backend = {backend!r} is invalid; allowed: 'auto' or 'numpy'")
+    steps, h = graph.steps, graph.h
+    names = list(bus) if keep == "all" else list(keep or ())
+    unknown = sorted(set(names) - set(bus))
+    if unknown:
+        raise ValueError(f"keep: unknown topic(s) {', '.join(unknown)}; the graph's topics: {', '.join(bus)}")
+    metrics = StreamingMetrics(h, graph.skip_s, n, topics=bus)
+    pacer = next(blocks[name] for name, spec in graph.nodes.items() if spec.role == "pacer")
+    kernels = None
+    if backend == "auto" and observe is None and not hasattr(pacer, "finished"):
+        kernels = compiled_loop.kernels_of(blocks, h)
+    if kernels is not None:
+        series = compiled_loop.run(blocks, kernels, bus, n, steps, h, metrics, names, progress)
+    else:
+        steps, series = _python_loop(blocks, bus, n, steps, h, metrics, names, pacer, progress, observe)
+    if keep == "all":
+        series[topics.CLOCK_TOPIC] = np.arange(steps + 1) * h
+    if n == 1:
+        series = {t: v.reshape(-1) for t, v in series.items()}
+    return SimResult(steps=steps, h=h, metrics=metrics.result(), series=series,
+                     backend="numpy" if kernels is None else "compiled")
+
+
+def _python_loop(blocks, bus, n, steps, h, metrics, names, pacer, progress, observe):
+    """The numpy loop of :func:`simulate`: returns the steps taken and the histories of ``names``."""
+    series = {t: np.empty((steps + 1, n)) for t in names}
+    wiring = [(b, b.INPUTS) for b in blocks.values()]
+    every = max(1, steps // 100)
+    for k in range(steps + 1):
+        for t in names:
+            series[t][k] = bus[t]
+        metrics.update(bus)
+        if observe is not None:
+            observe(k, bus)
+        if k == steps or getattr(pacer, "finished", False):  # duration reached, or the plant ended the run
+            steps = k
+            series = {t: v[: k + 1] for t, v in series.items()}
+            break
+        new = {}
+        for block, inputs in wiring:
+            new.update(block.step({t: bus[t] for t in inputs}, h))
+        bus = {t: np.broadcast_to(v, (n,)) for t, v in new.items()}
+        if progress and (k + 1) % every == 0:
+            progress(k + 1, steps)
+    return steps, series
