@@ -2,9 +2,11 @@
 
 Scenario landing_i23_mr (Sec. 3.6.5 worst case: 473 kg, 2.43 m/s, 55 kPa).  The lockstep graph
 (drop-test plant, strut, yield-stress controller, recorder in separate processes) equals the
-offline engine; the engine's Jacobi exchange at the scenario's 50 us step is within 2 % of the
-monolithic stiff reference (scipy Radau) on peak force and maximum stroke; the MR strut is more
-efficient than the passive one (Eq. 2-1), and the valve works near its design point (Sec. 3.6.2).
+offline engine over the first GRAPH_S of the impact (the strut's numpy step costs tens of ms at
+batch one, so the whole drop is left to the engine); the engine's Jacobi exchange at the
+scenario's 50 us step is within 2 % of the monolithic stiff reference (scipy Radau) on peak force
+and maximum stroke; the MR strut is more efficient than the passive one (Eq. 2-1), and the valve
+works near its design point (Sec. 3.6.2).
 """
 
 import pytest
@@ -12,6 +14,7 @@ import pytest
 from mrs_testing.graph_util import mrs_json, needs_install
 
 pytestmark = [needs_install]
+GRAPH_S = "0.08"  # the first 80 ms of the impact (1600 exchange steps)
 
 
 @pytest.fixture(scope="module")
@@ -21,20 +24,23 @@ def runs(tmp_path_factory):
     out = tmp_path_factory.mktemp("landing")
     domain, lock = claim_domain_id()
     try:
-        graph = mrs_json(["run", "landing_i23_mr", "--bag", str(out / "graph"), "--no-plots"], domain, timeout=600)
+        graph = mrs_json(["run", "landing_i23_mr", "--bag", str(out / "graph"), "--no-plots", "--duration", GRAPH_S],
+                         domain, timeout=600)
+        short = mrs_json(["sim", "landing_i23_mr", "--bag", str(out / "short"), "--no-plots", "--duration", GRAPH_S],
+                         domain, timeout=600)
         offline = mrs_json(["sim", "landing_i23_mr", "--bag", str(out / "sim"), "--no-plots"], domain, timeout=600)
         reference = mrs_json(["drop", "--preset", "i23", "--strut", "mr"], domain, timeout=600)
         passive = mrs_json(["drop", "--preset", "i23", "--strut", "passive"], domain, timeout=600)
     finally:
         lock.close()
-    return graph, offline, reference, passive
+    return (graph, short), offline, reference, passive
 
 
 @pytest.mark.graph
 @pytest.mark.timeout(900)
 def test_graph_equals_engine(runs):
-    graph, offline, _, _ = runs
-    assert graph["steps"] == offline["steps"]
+    (graph, offline), _, _, _ = runs
+    assert graph["steps"] == offline["steps"] == round(float(GRAPH_S) / 5e-5)
     for key, value in offline["metrics"].items():
         assert graph["metrics"][key] == pytest.approx(value, rel=1e-9, abs=0.0), key
 
