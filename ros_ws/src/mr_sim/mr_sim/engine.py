@@ -64,6 +64,11 @@ def build_blocks(graph: GraphLike, batch: dict | None = None) -> tuple[dict[str,
         out = block.reset(params, n)
         blocks[name] = block
         bus.update({t: np.broadcast_to(v, (n,)) for t, v in out.items()})
+    for name, block in blocks.items():
+        missing = [t for t in block.INPUTS if t not in bus]
+        if missing:
+            raise ParameterError(f"graph: node '{name}' ({type(block).__name__}) reads {', '.join(missing)}, which no "
+                                 f"node publishes; the graph publishes {', '.join(bus)}")
     return blocks, bus, n
 
 
