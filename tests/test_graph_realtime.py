@@ -19,8 +19,9 @@ QUARTER_CAR_TOPICS = {t: spec for t, spec in topics.TOPICS.items() if not t.star
 @pytest.mark.timeout(180)
 @pytest.mark.parametrize("process", ["composed", "per-node"])
 def test_independent_client_sees_graph(domain, tmp_path, process):
+    # the run outlasts discovery of five processes on a loaded machine
     proc = subprocess.Popen([sys.executable, "-m", "mr_bringup.cli", "run", "quarter_car_onoff", "--mode",
-                             "realtime", "--duration", "10", "--bag", str(tmp_path / "bag"), "--no-plots",
+                             "realtime", "--duration", "20", "--bag", str(tmp_path / "bag"), "--no-plots",
                              "--process", process],
                             env=isolated_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     ctx = rclpy.Context()

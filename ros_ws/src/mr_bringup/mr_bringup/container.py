@@ -105,6 +105,10 @@ def main(args=None) -> None:
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGINT/SIGTERM shut the context down while a callback was publishing (see mr_runtime.host.run)
     finally:
         for node in nodes:
             node.on_exit()

@@ -149,6 +149,11 @@ def run(node_cls, name: str, args=None) -> int:
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGINT/SIGTERM shut the context down while a callback (a diagnostics timer) was publishing: the
+        # publish fails with the context gone, and the node is stopping anyway
     finally:
         if node is not None:
             node.on_exit()

@@ -73,21 +73,23 @@ class StreamingMetrics:
 
 
 def metrics_from_series(series: dict[str, np.ndarray], h: float, skip_s: float) -> dict:
-    """Metrics from histories of shape (steps + 1,) or (steps + 1, batch); sample k is at k h."""
-    topics = {t: np.asarray(v, dtype=float) for t, v in series.items() if t in SIGNALS.values()}
-    if not topics:
-        return {}
+    """Metrics from histories of shape (samples,) or (samples, batch); sample k is at k h.
+
+    Each signal counts its own samples (a recorded bag may hold more of one topic than of another).
+    """
     start = int(round(skip_s / h))
-    for topic, x in topics.items():
+    out = {}
+    for topic in (t for t in SIGNALS.values() if t in series):
+        x = np.asarray(series[topic], dtype=float)
         if x.shape[0] <= start:
             raise ValueError(f"no samples after skip_s = {skip_s} s on {topic}")
-    first = next(iter(topics.values()))
-    metrics = StreamingMetrics(h, skip_s, first.shape[1] if first.ndim == 2 else 1, topics=topics)
-    stacked = np.stack([topics[t].reshape(topics[t].shape[0], -1) for t in metrics.signals.values()], axis=1)
-    for sample in stacked[start:]:
-        accumulate.py_func(metrics.sq, metrics.peak, sample)
-    metrics.absorb(stacked.shape[0])
-    return metrics.result()
+        rows = x.reshape(x.shape[0], 1, -1)  # (samples, one signal, batch)
+        metrics = StreamingMetrics(h, skip_s, rows.shape[2], topics={topic})
+        for sample in rows[start:]:
+            accumulate.py_func(metrics.sq, metrics.peak, sample)
+        metrics.absorb(rows.shape[0])
+        out.update(metrics.result())
+    return out
 
 
 def _scalar(x: np.ndarray):

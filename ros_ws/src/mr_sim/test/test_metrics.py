@@ -38,3 +38,11 @@ def test_compiled_accumulate_equals_numpy():
         accumulate.compiled(*sums[1], sample)
     np.testing.assert_array_equal(sums[0][0], sums[1][0])
     np.testing.assert_array_equal(sums[0][1], sums[1][1])
+
+
+def test_signals_of_unequal_length():
+    """A recorded bag may hold more samples of one topic than another: each signal counts its own."""
+    h = 0.01
+    series = {"plant/body_acceleration": np.ones(300), "plant/suspension_travel": np.full(250, 2.0)}
+    m = metrics_from_series(series, h, skip_s=1.0)
+    assert (m["rms_body_acc"], m["rms_travel"]) == (1.0, 2.0) and "rms_tyre_force" not in m
