@@ -59,12 +59,17 @@ def _problem(h: float):
     return scenario, params, road.series["road/displacement"], road.series["road/velocity"]
 
 
-def _rhs_factory(p: dict, z: np.ndarray, vz: np.ndarray, h: float):
-    """The right-hand side ``f(t, y)``, y = (x_c, v_c, x_w, v_w, x1, u, I_eff), in plain Python floats."""
+def _rhs_factory(p: dict, z: np.ndarray, vz: np.ndarray, h: float, command=None):
+    """The right-hand side ``f(t, y)``, y = (x_c, v_c, x_w, v_w, x1, u, I_eff), in plain Python floats.
+
+    ``command(v_c, v_w, F) -> I_cmd`` is the controller (default: the on/off skyhook of the module docstring)."""
     Mc, Mw, K, Kw, Cw = p["M_c"], p["M_w"], p["K"], p["K_w"], p["C_w"]
     k, mf, c_pre, c_post = p["d_k"], p["d_m_f"], p["d_C_pre"], p["d_C_post"]
     fy0, fysat, isat, tau = p["d_F_y0"], p["d_F_ysat"], p["d_I_sat"], p["d_tau"]
     i_max = min(p["c_I_max"], p["d_I_max"])
+    if command is None:
+        def command(vc, vw, force):
+            return i_max if vc * (vc - vw) > 0.0 else 0.0
     zl, vl, last = z.tolist(), vz.tolist(), z.size - 1
 
     def rhs(t, y):
@@ -74,7 +79,7 @@ def _rhs_factory(p: dict, z: np.ndarray, vz: np.ndarray, h: float):
         force = k * (xc - xw - x1)
         fy = fy0 + fysat * math.tanh(ieff / isat)
         chi = c_post * u + max(-fy, min(fy, (c_pre - c_post) * u))
-        i_cmd = i_max if vc * (vc - vw) > 0.0 else 0.0
+        i_cmd = command(vc, vw, force)
         return (vc, (-K * (xc - xw) - force) / Mc, vw,
                 (K * (xc - xw) + force - Kw * (xw - zr) - Cw * (vw - vl[j])) / Mw,
                 u, (force - chi) / mf, (i_cmd - ieff) / tau)

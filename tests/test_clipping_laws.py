@@ -1,7 +1,8 @@
 """Semi-active strategies never put energy in; the fully active one does when asked.
 
-Every control path has the one-exchange latency of the Jacobi coupling (DESIGN 4): the force
-the plant feels at step k was commanded from the measurements of step k - 1 (or k - 2).  So the
+Every control path has the controller's one step of computation delay (DESIGN 4; the damper and
+the ideal actuator answer at once): the force the plant feels at step k was commanded from the
+measurements of step k - 1.  So the
 statements are checked where they are exact: the command of step k + 1 against the velocity it
 was computed from (a semi-active law never asks for energy input), and the MR damper's force
 against the damper's own motion at every step (a passive device: it never returns more energy
@@ -70,5 +71,5 @@ def test_fully_active_puts_energy_in_when_asked():
     asked = f_d[1:] * v_rel[:-1] < 0
     print(f"fully active: energy input demanded at {asked.mean():.1%} of steps")
     assert asked.mean() > 0.05
-    np.testing.assert_array_equal(f[1:], f_d[:-1])  # the ideal actuator delivers it, one step later
+    np.testing.assert_array_equal(f, f_d)  # the ideal actuator delivers it at once (direct-feedthrough)
     assert np.sum(np.minimum(f * v_rel, 0.0)) * sc.h < -1.0  # and energy flows into the system

@@ -7,9 +7,10 @@ ranges or, for a default of 0, a point of a 1000-step grid over the range; per b
 batchable), a random batch size of 1 to 8, a random step and random finite inputs of plausible
 magnitude:
 
-* two blocks reset alike are advanced a few steps, one by ``step``, the other by its kernel's
-  compiled function on float64 contiguous ``(n,)`` arrays, the way the compiled loop and the node
-  runtime call it; the outputs agree to rounding at every step;
+* two blocks reset alike are advanced a few steps, one by ``output`` (its direct-feedthrough
+  outputs, if any) and ``step``, the other by its output and step kernels' compiled functions on
+  float64 contiguous ``(n,)`` arrays, the way the compiled loop and the node runtime call them; the
+  outputs agree to rounding at every step;
 * the compiled block then goes on with ``step``: its next outputs and every array of its state agree
   with the numpy block's, so a compiled run leaves the block where the numpy steps would have;
 * sources (no inputs) start anywhere in their record, also just before its end (wrap or hold).
@@ -47,6 +48,8 @@ SCALES = {"damper/displacement": 0.02, "damper/velocity": 1.0, "damper/current_c
 #: Blocks the registries must expose with a kernel (more are picked up as they appear).
 EXPECTED = {"Controller", "MRDamper", "ViscousDamper", "IdealActuator", "QuarterCar", "MassIsolator",
             "MassIsolatorCh6", "PsdRoad", "FilteredNoise", "CsvReplay"}
+#: Further modes of blocks whose kind depends on a numeric parameter: each is checked with every string mode.
+EXTRA_MODES = {Controller: ({"compute_delay_steps": 0},)}
 #: Configurations in which a block legitimately has no kernel: parameters and the reason.
 WITHOUT_KERNEL = {
     Controller: ({"sensor_delay_s": 0.002, "command_delay_s": 0.003},
@@ -87,7 +90,7 @@ def cases() -> list:
     for cls in KERNEL_BLOCKS:
         declared, reason = WITHOUT_KERNEL.get(cls, ({}, ""))
         defaults = {s.name: s.default for s in cls.PARAMS if s.name in declared}
-        for mode in modes(cls):
+        for mode in [{**m, **x} for m in modes(cls) for x in ({}, *EXTRA_MODES.get(cls, ()))]:
             name = cls.__name__ + "".join(f"-{k}={v}" for k, v in mode.items())
             out.append(pytest.param(cls, {**mode, **defaults}, None, id=name))
             if declared:
@@ -223,18 +226,30 @@ def check_kernel(numpy_block: Block, compiled_block: Block, kernel: kernels.Kern
     """Step ``numpy_block`` with ``step`` and ``compiled_block`` with ``kernel`` through all but the last of
     ``inputs``, then both with ``step`` through the last; outputs and state must agree."""
     cls, n = type(numpy_block), numpy_block.n
+    feedthrough = numpy_block.feedthrough
+    sampled = tuple(t for t in cls.OUTPUTS if t not in feedthrough)
+    out_kernel = compiled_block.output_kernel(h) if feedthrough else None
+    if feedthrough:
+        assert out_kernel is not None, f"{cls.__name__} has feedthrough outputs {feedthrough} but no output kernel"
     fn = kernel.fn.compiled
     ins = tuple(np.zeros(n) for _ in cls.INPUTS)
-    outs = tuple(np.zeros(n) for _ in cls.OUTPUTS)
+    outs = tuple(np.zeros(n) for _ in sampled)
+    now = tuple(np.zeros(n) for _ in feedthrough)
     for k, u in enumerate(inputs[:-1]):
-        want = numpy_block.step(u, h)
         for arr, topic in zip(ins, cls.INPUTS):
             arr[:] = u[topic]
+        if feedthrough:
+            want_now = numpy_block.output(u, h)
+            assert set(want_now) == set(feedthrough)
+            out_kernel.fn.compiled(out_kernel.state, ins, now, h)
+            for topic, got in zip(feedthrough, now):
+                assert_close(got, np.broadcast_to(want_now[topic], (n,)), f"output {k}, {topic}")
+        want = numpy_block.step(u, h)
         fn(kernel.state, ins, outs, h)
-        assert set(want) == set(cls.OUTPUTS)
-        for topic, got in zip(cls.OUTPUTS, outs):
+        assert set(want) == set(sampled)
+        for topic, got in zip(sampled, outs):
             assert_close(got, np.broadcast_to(want[topic], (n,)), f"step {k}, {topic}")
-    want, got = numpy_block.step(inputs[-1], h), compiled_block.step(inputs[-1], h)
+    want, got = numpy_block.exchange(inputs[-1], h), compiled_block.exchange(inputs[-1], h)
     for topic in cls.OUTPUTS:
         assert_close(np.broadcast_to(got[topic], (n,)), np.broadcast_to(want[topic], (n,)),
                      f"numpy step after the compiled steps, {topic}")
@@ -269,6 +284,8 @@ def test_registries_expose_the_kernel_blocks():
     (strategy,) = (s for s in Controller.PARAMS if s.name == "strategy")
     compared = {p.values[1]["strategy"] for p in CASES if p.values[0] is Controller and p.values[2] is None}
     assert compared == set(strategy.choices)
+    delayed = {p.values[1].get("compute_delay_steps", 1) for p in CASES if p.values[0] is Controller}
+    assert delayed == {0, 1}
     assert {"linearised", "open_loop"} <= compared
 
 

@@ -9,6 +9,7 @@ import pytest
 
 from mr_bringup.scenario import load_scenario, scenario_names
 from mr_core import kernels
+from mr_sim.dataflow import schedule_of
 from mr_sim.engine import build_blocks, simulate
 
 pytestmark = pytest.mark.skipif(not kernels.ENABLED, reason="numba is not importable or MRS_NUMBA=0")
@@ -74,8 +75,10 @@ def test_block_state_continues_with_numpy_step():
     scenario = load_scenario("quarter_car_onoff", duration=3.0)
     h = scenario.h
     blocks, bus, n = build_blocks(scenario)
+    schedule = schedule_of(scenario)
     metrics = StreamingMetrics(h, 0.0, n, topics=bus)
-    series = compiled_loop.run(blocks, compiled_loop.kernels_of(blocks, h), bus, n, 500, h, metrics, list(bus))
+    series = compiled_loop.run(blocks, schedule, compiled_loop.kernels_of(blocks, schedule, h), bus, n, 500, h, metrics,
+                               list(bus))
     assert metrics.count == 501
     fast = {}
     for block in blocks.values():  # step 500 -> 501 with the numpy steps, from the compiled states

@@ -14,7 +14,7 @@ limits then bring the rig back smoothly when commands resume.  An emergency stop
 safe state and the ESTOP flag until the block is reset.  Every clamp is counted.
 
 The block runs the in-process ``sim`` backend unless a backend is attached, so the offline
-engine simulates a HILS graph with exactly the numbers of the bridge node (Jacobi element:
+engine simulates a HILS graph with exactly the numbers of the bridge node (sampled element:
 output k+1 from input k; the rig at rest, 0 N, at t0).  :data:`hils_bridge.models.MODELS` maps
 the damper section's ``model`` to the bridge block whose simulated rig carries that specimen.
 """

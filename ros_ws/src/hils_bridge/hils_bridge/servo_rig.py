@@ -151,31 +151,37 @@ class ServoHydraulicRig:
         return self._measure(as_batch(force, self.n), status)
 
     def _specimen_step(self, x, v, i, h) -> np.ndarray:
-        """The specimen's force over the step: through its compiled kernel where it has one (the same
-        equations, to rounding; compiled with the step's discretisation, :meth:`prepare`), else its numpy step."""
+        """The specimen's force at the end of the step, as the load cell sees it: the specimen (a direct-
+        feedthrough damper) advanced over the step at the mean velocity ``v``, then its force at the end
+        position ``x + v h``.  Through its compiled kernels where it has them (the same equations, to rounding;
+        compiled with the step's discretisation, :meth:`prepare`), else its numpy step and output."""
         if self._kernel is not None and self._kernel[0] == h:
-            _, fn, state, ins, out = self._kernel
+            _, step_fn, out_fn, state, out_state, ins, out = self._kernel
             ins[0][:], ins[1][:], ins[2][:] = x, v, i
-            fn(state, ins, out, h)
+            step_fn(state, ins, (), h)
+            ins[0][:] = x + v * h
+            out_fn(out_state, ins, out, h)
             return out[0]
-        return self.specimen.step({"damper/displacement": x, "damper/velocity": v, "damper/current_cmd": i},
-                                  h)["damper/force"]
+        inputs = {"damper/displacement": x, "damper/velocity": v, "damper/current_cmd": i}
+        self.specimen.step(inputs, h)
+        return self.specimen.output({**inputs, "damper/displacement": x + v * h}, h)["damper/force"]
 
     def prepare(self, h: float) -> None:
         """Compile (or load) the specimen's kernel for the step ``h`` now, before the run (never on its path)."""
         self._kernel = None
         if not kernels.ENABLED:
             return
-        kernel = self.specimen.kernel(h)
-        if kernel is None or tuple(self.specimen.INPUTS) != SPECIMEN_INPUTS:
+        out_kernel, kernel = self.specimen.output_kernel(h), self.specimen.kernel(h)
+        if kernel is None or out_kernel is None or tuple(self.specimen.INPUTS) != SPECIMEN_INPUTS:
             return
         ins = tuple(np.zeros(self.n) for _ in SPECIMEN_INPUTS)
         out = (np.zeros(self.n),)
         saved = [(a, a.copy()) for a in kernel.state if a.flags.writeable]
-        kernel.fn.compiled(kernel.state, ins, out, h)
+        kernel.fn.compiled(kernel.state, ins, (), h)
+        out_kernel.fn.compiled(out_kernel.state, ins, out, h)
         for a, copy in saved:
             a[...] = copy
-        self._kernel = (h, kernel.fn.compiled, kernel.state, ins, out)
+        self._kernel = (h, kernel.fn.compiled, out_kernel.fn.compiled, kernel.state, out_kernel.state, ins, out)
 
     def _saturating(self, x, v, inputs, h):
         """The step in ``rig.substeps`` exact substeps, each followed by the velocity and stroke limits."""

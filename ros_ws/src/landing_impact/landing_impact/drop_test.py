@@ -26,10 +26,11 @@ substeps; the lock and lift-off conditions are checked after every substep).  If
 extends back to ``x = 0`` (top-out, e.g. in free flight after lift-off) the masses lock again
 with their common momentum.  :func:`monolithic_reference` solves drop test and strut
 (:mod:`mr_damper_model.oleo_strut`) as one stiff ODE with events, :func:`simulate_coupled`
-runs the two blocks on the project's offline engine (:mod:`mr_sim.engine`), in its Jacobi exchange.
+runs the two blocks on the project's offline engine (:mod:`mr_sim.engine`), on its exchange schedule (the
+strut force is a state: direct-feedthrough on no input of the same instant, docs/schedule.md).
 
 Recommended exchange step: ``h = 2e-4 s`` (5 kHz, :data:`RECOMMENDED_H`) with the strut's default
-10 substeps: the largest of 1e-3, 5e-4, 2e-4, 1e-4 s at which the Jacobi-coupled passive I-23
+10 substeps: the largest of 1e-3, 5e-4, 2e-4, 1e-4 s at which the coupled passive I-23
 worst case (orifice, C_d = 0.52, beta = 1.7 GPa) stays within 2 % of the monolithic Radau
 reference -- it is within 0.08 % in peak force and 0.04 % in maximum stroke (1e-4 s: 0.04 and
 0.02 %); 5e-4 s and 1e-3 s are unstable.  Holding the force over the step makes the exchange
@@ -116,6 +117,7 @@ class DropTest(Block):
         "landing/upper_acceleration",
         "landing/tyre_contact",
     )
+    FEEDTHROUGH = ("landing/upper_acceleration",)  # with the strut force of t_k (DESIGN 4)
     PARAMS = (
         ParamSpec("m_p", 473.0, f"distributed aircraft (drop) mass m_p over the strut ({_IMPACT})", **MASS),
         ParamSpec("m_w", 4.7, f"wheel/tyre assembly mass m_w ({_IMPACT})", **MASS),
@@ -134,7 +136,7 @@ class DropTest(Block):
         self._s = np.stack([np.zeros(n), v0, np.zeros(n), v0.copy()])
         self._locked = np.ones(n, dtype=bool)
         self._contact = np.ones(n, dtype=bool)
-        return self._outputs(np.zeros(n))
+        return {**self._outputs(), **self.output({"landing/strut_force": np.zeros(n)}, 0.0)}
 
     @property
     def finished(self) -> bool:
@@ -151,10 +153,15 @@ class DropTest(Block):
         """Wheel velocity ``z_w'`` (m/s, down +)."""
         return self._s[3].copy()
 
-    def _outputs(self, force: np.ndarray) -> dict:
+    def output(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
+        """The drop-mass acceleration at ``t_k`` (m/s^2, down +) with the strut force of ``t_k``."""
+        force = np.asarray(inputs["landing/strut_force"], dtype=float)
+        return {"landing/upper_acceleration": drop_test_rhs(self._s, force, self._locked, self._p)[1]}
+
+    def _outputs(self) -> dict:
+        """The sampled outputs of the state."""
         zp, vp, zw, vw = self._s
         free = ~self._locked
-        acc = drop_test_rhs(self._s, force, self._locked, self._p)[1]
         return {
             "landing/strut_displacement": np.where(free, zp - zw, 0.0),
             "landing/strut_velocity": np.where(free, vp - vw, 0.0),
@@ -162,7 +169,6 @@ class DropTest(Block):
             "landing/tyre_deflection": zw.copy(),
             "landing/upper_displacement": zp.copy(),
             "landing/upper_velocity": vp.copy(),
-            "landing/upper_acceleration": acc,
             "landing/tyre_contact": self._contact.astype(float),
         }
 
@@ -179,7 +185,7 @@ class DropTest(Block):
         self._contact &= s[2] >= 0.0
 
     def step(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
-        """Advance ``[t, t + h]`` with the strut force held (RK4 substeps); return the outputs at ``t + h``."""
+        """Advance ``[t, t + h]`` with the strut force held (RK4 substeps); return the sampled outputs at ``t + h``."""
         if not h > 0.0:
             raise ValueError(f"{self.NAME}: step length h = {h!r} s must be > 0")
         force = np.asarray(inputs["landing/strut_force"], dtype=float)
@@ -192,7 +198,7 @@ class DropTest(Block):
             k4 = drop_test_rhs(s + dt * k3, force, lk, p)
             self._s = s + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             self._switch(force)
-        return self._outputs(force)
+        return self._outputs()
 
 
 #: Parameter sets of :class:`DropTest` (the strut's are ``mr_damper_model.oleo_strut.STRUT_PRESETS``).
@@ -325,7 +331,7 @@ def simulate_coupled(strut_block_params: Mapping | None, drop_params: Mapping | 
     """Run :class:`OleoStrut` and :class:`DropTest` on the offline engine until lift-off (batch of one).
 
     The graph of the landing scenarios (the yield stress held at ``tau_y`` by the open-loop
-    controller) in the engine's Jacobi exchange: step k, the strut gets the plant's stroke and rate
+    controller) on the engine's exchange schedule: step k, the strut gets the plant's stroke and rate
     at ``t_k`` and the plant gets the strut force at ``t_k`` (the initial tokens at t0).  The strut
     work is what the plant feels, ``sum F_k (x_{k+1} - x_k)``; the duration interpolates the lift-off
     between the last two samples.

@@ -103,17 +103,25 @@ def test_lst_preset_coupled_within_2_percent():
     assert all(abs(e) < 0.02 for e in err.values())
 
 
+def advance(strut, plant, bus, h):
+    """One step of the engine's schedule on ``bus``: both blocks advance over [t_k, t_k + h] with the samples of
+    step k, then the samples of step k + 1 (the sampled outputs, then the strut force and the plant's acceleration)."""
+    new = strut.step({t: bus[t] for t in OleoStrut.INPUTS}, h)
+    new.update(plant.step({t: bus[t] for t in DropTest.INPUTS}, h))
+    bus.update(new)
+    bus.update(strut.output({t: bus[t] for t in OleoStrut.INPUTS}, h))
+    bus.update(plant.output({t: bus[t] for t in DropTest.INPUTS}, h))
+
+
 def run_batch(strut_params, drop_params, h):
-    """Jacobi-step the two blocks for a batch until every tyre left the ground: peak F_s, F_h and stroke."""
+    """Step the two blocks for a batch until every tyre left the ground: peak F_s, F_h and stroke."""
     strut, plant = OleoStrut(), DropTest()
     bus = strut.reset(strut_params)
     bus.update(plant.reset(drop_params, strut.n))
     bus["landing/yield_stress_cmd"] = np.zeros(strut.n)
     peak_f, peak_fh, max_x = (np.zeros(strut.n) for _ in range(3))
     while not plant.finished:
-        new = strut.step({t: bus[t] for t in OleoStrut.INPUTS}, h)
-        new.update(plant.step({t: bus[t] for t in DropTest.INPUTS}, h))
-        bus.update(new)
+        advance(strut, plant, bus, h)
         on = bus["landing/tyre_contact"] > 0.0
         p1, p2 = strut.pressures
         peak_f = np.where(on, np.maximum(peak_f, bus["landing/strut_force"]), peak_f)
@@ -164,15 +172,11 @@ def test_run_ends_at_lift_off(reference, coupled):
     bus = {**strut.reset(STRUT), **plant.reset(DROP), "landing/yield_stress_cmd": np.zeros(1)}
     steps = 0
     while not plant.finished:
-        new = strut.step({t: bus[t] for t in OleoStrut.INPUTS}, RECOMMENDED_H)
-        new.update(plant.step({t: bus[t] for t in DropTest.INPUTS}, RECOMMENDED_H))
-        bus.update(new)
+        advance(strut, plant, bus, RECOMMENDED_H)
         steps += 1
     assert steps == coupled.t.size - 1
     for _ in range(1000):
-        new = strut.step({t: bus[t] for t in OleoStrut.INPUTS}, RECOMMENDED_H)
-        new.update(plant.step({t: bus[t] for t in DropTest.INPUTS}, RECOMMENDED_H))
-        bus.update(new)
+        advance(strut, plant, bus, RECOMMENDED_H)
     assert plant.finished and bus["landing/tyre_contact"][0] == 0.0 and plant.locked[0]
     assert all(np.all(np.isfinite(v)) for v in bus.values())
 

@@ -53,13 +53,17 @@ def _progress(message: str) -> None:
 def cmd_run(args) -> dict:
     from mr_analysis.analyze import analyze_bag
     from mr_bringup.runner import run_graph
+    from mr_sim.dataflow import schedule_of
 
     scenario = load_scenario(args.scenario, mode=args.mode, duration=args.duration)
     scenario = scenario.with_process(args.process, args.own_process or ())
     bag = pathlib.Path(args.bag) if args.bag else _default_bag(scenario.name, "run")
+    exchange = schedule_of(scenario).describe()
+    _progress(exchange)
     run = run_graph(scenario, bag, storage=args.storage, log=_progress)
     result = analyze_bag(run.bag, skip_s=scenario.skip_s, plots=not args.no_plots)
     result["wall_s"] = run.wall_s
+    result["exchange"] = exchange
     result["process"] = scenario.process
     if scenario.mode == "realtime":
         result["events"] = run.events
@@ -90,6 +94,7 @@ def cmd_sim(args) -> dict:
     t0 = time.perf_counter()
     res = simulate(scenario, backend=args.backend)
     wall = time.perf_counter() - t0
+    _progress(res.schedule.describe())
     bag.parent.mkdir(parents=True, exist_ok=True)
     partial = bag.with_name(bag.name + ".partial")
     shutil.rmtree(partial, ignore_errors=True)
@@ -99,6 +104,7 @@ def cmd_sim(args) -> dict:
     result = analyze_bag(bag, skip_s=scenario.skip_s, plots=not args.no_plots)
     result["wall_s"] = wall
     result["backend"] = res.backend
+    result["exchange"] = res.schedule.describe()
     return result
 
 

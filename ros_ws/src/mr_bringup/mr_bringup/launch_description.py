@@ -10,7 +10,7 @@ Arguments: ``scenario:=NAME|PATH`` (a shipped scenario or a scenario YAML file; 
 
 from __future__ import annotations
 
-from mr_bringup.runner import node_parameters, peer_counts
+from mr_bringup.runner import graph_tokens, node_parameters, peer_counts
 from mr_bringup.scenario import load_scenario
 from mr_core import topics
 
@@ -24,16 +24,17 @@ def node_specs(scenario_name: str, bag: str | None = None, mode: str | None = No
     """
     scenario = load_scenario(scenario_name, mode=mode, duration=duration)
     peers = peer_counts(scenario, recording=True)
+    tokens = graph_tokens(scenario)
     specs = [dict(package="mr_bringup", executable="bag_recorder", name="recorder", output="screen",
                   parameters=[{"bag": bag or f"runs/{scenario.name}-launch",
                                "topics": [topics.absolute(t) for t in scenario.topics()],
                                "mode": scenario.mode, "h": scenario.h, "steps": scenario.steps}])]
     for node, (package, exe) in scenario.companions.items():  # read their node's parameters, as in mrs run
         specs.append(dict(package=package, executable=exe, name=f"{node}_{exe}", output="screen",
-                          parameters=[node_parameters(scenario.nodes[node], scenario, peers)]))
+                          parameters=[node_parameters(scenario.nodes[node], scenario, peers, tokens)]))
     for name, spec in scenario.nodes.items():
         specs.append(dict(package=spec.package, executable=spec.executable, name=name, output="screen",
-                          parameters=[node_parameters(spec, scenario, peers)]))
+                          parameters=[node_parameters(spec, scenario, peers, tokens)]))
     return specs
 
 

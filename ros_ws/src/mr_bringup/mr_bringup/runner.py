@@ -37,6 +37,7 @@ import yaml
 
 from mr_bringup.scenario import NodeSpec, Scenario
 from mr_core import topics
+from mr_sim.dataflow import schedule_of
 
 GRACE_S = 5.0
 
@@ -106,7 +107,23 @@ def peer_counts(scenario: Scenario, recording: bool) -> dict[str, int]:
     return counts
 
 
-def node_parameters(spec: NodeSpec, scenario: Scenario, peers: dict[str, int]) -> dict:
+def graph_tokens(scenario: Scenario) -> dict[str, list[str]]:
+    """Each node's ``lockstep.tokens``: where the graph's schedule (:mod:`mr_sim.dataflow`) puts the tokens that open
+    its loops of direct-feedthrough blocks, with their publishers' outputs at rest."""
+    schedule = schedule_of(scenario)
+    at_rest = {}
+    publisher = {t: name for name, spec in scenario.nodes.items() for t in spec.block_cls.OUTPUTS}
+    for name in {publisher[e.topic] for e in schedule.tokens}:
+        spec = scenario.nodes[name]
+        block = spec.block_cls()
+        known = {s.name for s in block.PARAMS}
+        at_rest.update({t: float(v[0]) for t, v in block.reset({k: v for k, v in spec.params.items() if k in known}, 1)
+                        .items()})
+    return {name: schedule.tokens_of(name, at_rest) for name in scenario.nodes}
+
+
+def node_parameters(spec: NodeSpec, scenario: Scenario, peers: dict[str, int],
+                    tokens: dict[str, list[str]] | None = None) -> dict:
     outputs = [topics.absolute(t) for t in spec.block_cls.OUTPUTS]
     if spec.role == "pacer":
         outputs.append(topics.CLOCK_TOPIC)
@@ -116,6 +133,7 @@ def node_parameters(spec: NodeSpec, scenario: Scenario, peers: dict[str, int]) -
         "h": scenario.h,
         "use_sim_time": scenario.mode == "lockstep",
         "lockstep.peers": [f"{t}={peers[t]}" for t in outputs],
+        "lockstep.tokens": (tokens or {}).get(spec.name) or [""],
         **{k: _ros_value(v) for k, v in spec.params.items()},
     }
     if spec.role == "pacer" or (spec.role == "source" and scenario.mode == "realtime"):
@@ -161,7 +179,8 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
     try:
         rec_params = {"bag": str(bag), "topics": [topics.absolute(t) for t in scenario.topics()],
                       "mode": scenario.mode, "h": scenario.h, "steps": scenario.steps, "storage": storage}
-        params = {"recorder": rec_params, **{name: node_parameters(spec, scenario, peers)
+        tokens = graph_tokens(scenario)
+        params = {"recorder": rec_params, **{name: node_parameters(spec, scenario, peers, tokens)
                                               for name, spec in scenario.nodes.items()}}
         pfiles = {name: write_params(logs / f"{name}.params.yaml", {name: p}) for name, p in params.items()}
         layout = process_layout(scenario, env)

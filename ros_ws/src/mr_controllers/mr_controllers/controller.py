@@ -16,6 +16,14 @@ wheel and damper velocities; the measured force is not delayed, it comes from th
 ``command_delay_s`` the outputs, by whole exchange steps (:mod:`mr_controllers.delay_line`).
 Both are 0 outside HILS.
 
+Computation delay (DESIGN 4): a digital controller's command reaches the damper one sample after
+the measurements it was computed from, ``compute_delay_steps: 1`` (the default): the controller is
+a sampled element, output k+1 = law(inputs k), with the law at rest as its initial tokens.  With
+``compute_delay_steps: 0`` it is direct-feedthrough, output k = law(inputs k); its force feedback
+``damper/force`` (a :attr:`~Controller.FEEDBACK` input) then closes an algebraic loop with the
+damper, and the schedule (:mod:`mr_sim.dataflow`) puts that loop's token on it: the law reads the
+force of step k-1.
+
 ``damper/force_demand`` carries F_d (force-generator laws) or the ideal actuator's force
 (benchmarks); it is 0 for passive, open-loop and on/off control.  The plain ``*_skyhook``
 strategies use alpha = 0 whatever ``alpha`` is set to; ``onoff_skyhook`` honours ``alpha``
@@ -36,14 +44,15 @@ SENSED = ("plant/body_velocity", "plant/wheel_velocity", "damper/velocity")  # d
 
 
 class Controller(Block):
-    """Semi-active MR damper controller (Jacobi element: output k+1 = law(inputs k)).
+    """Semi-active MR damper controller: output k+1 = law(inputs k), or output k with ``compute_delay_steps: 0``.
 
-    The initial tokens at t0 are the law at rest: 0 A (I_ol for ``open_loop``) and 0 N.
+    The outputs at t0 are the law at rest: 0 A (I_ol for ``open_loop``) and 0 N.
     """
 
     NAME = "controller"
     INPUTS = ("plant/body_velocity", "plant/wheel_velocity", "damper/velocity", "damper/force")
     OUTPUTS = ("damper/current_cmd", "damper/force_demand")
+    FEEDBACK = ("damper/force",)
     PARAMS = (
         ParamSpec("strategy", "passive", "control law", kind="str", choices=STRATEGIES,
                   batchable=False, runtime=True),
@@ -62,7 +71,16 @@ class Controller(Block):
                   unit="s", lo=0.0, hi=0.1, batchable=False),
         ParamSpec("command_delay_s", 0.0, "delay of the current and force demands (HILS on/off, Sec. 6.3.2)",
                   unit="s", lo=0.0, hi=0.1, batchable=False),
+        ParamSpec("compute_delay_steps", 1, "computation delay of the digital controller in exchange steps: 1 = "
+                  "output k+1 from the measurements of step k (sampled), 0 = output k from step k (direct-"
+                  "feedthrough; the damper force is then read one step late)", lo=0, hi=1, kind="int",
+                  batchable=False),
     )
+
+    @classmethod
+    def feedthrough_outputs(cls, params):
+        """Every output with ``compute_delay_steps: 0``, none with 1."""
+        return cls.OUTPUTS if params["compute_delay_steps"] == 0 else ()
 
     def _reset(self, params, n):
         self._apply_runtime(params)
@@ -77,6 +95,17 @@ class Controller(Block):
         self._law_k = None  # the compiled law holds the gains it was built with
 
     def step(self, inputs, h):
+        """Sampled: the law of the inputs of step k as output k+1.  Direct-feedthrough: the delay lines move on."""
+        out = self._evaluate(inputs, h, advance=True)
+        return {} if self.feedthrough else out
+
+    def output(self, inputs, h):
+        """Direct-feedthrough (``compute_delay_steps: 0``): the law of the inputs of step k as output k."""
+        return self._evaluate(inputs, h, advance=False)
+
+    def _evaluate(self, inputs, h, advance: bool) -> dict:
+        """The law on the (virtually delayed) inputs, delayed by ``command_delay_s``; ``advance`` stores the
+        step's samples in the delay lines."""
         if self._delays is None:  # the exchange step is known from the first step on
             p = self.params
             n = max([self.n] + [np.size(v) for v in inputs.values()])
@@ -84,13 +113,19 @@ class Controller(Block):
             self._delays = ({t: DelayLine(ds, np.broadcast_to(inputs[t], (n,))) for t in SENSED} if ds else {},
                             {t: DelayLine(dc, np.broadcast_to(v, (n,))) for t, v in self._t0.items()} if dc else {})
         sensed, commanded = self._delays
-        law_inputs = {**inputs, **{t: line(inputs[t]) for t, line in sensed.items()}}
+        law_inputs = {**inputs, **{t: line.peek(inputs[t]) for t, line in sensed.items()}}
         if self._law_k is None and kernels.ENABLED:
             self.prepare(h)
         batch = max(np.size(v) for v in inputs.values())
         compiled = self._law_k is not None and batch == self.n
         out = self._compiled_law(law_inputs) if compiled else self._law(law_inputs)
-        return {**out, **{t: line(out[t]) for t, line in commanded.items()}}
+        result = {**out, **{t: line.peek(out[t]) for t, line in commanded.items()}}
+        if advance:
+            for t, line in sensed.items():
+                line.push(inputs[t])
+            for t, line in commanded.items():
+                line.push(out[t])
+        return result
 
     def prepare(self, h: float) -> None:
         """With virtual-sensor delays (HILS) the delays stay numpy and the law runs compiled (:func:`laws.law_kernel`,
@@ -113,9 +148,19 @@ class Controller(Block):
         return {t: o.copy() for t, o in zip(self.OUTPUTS, outs)}
 
     def kernel(self, h: float) -> kernels.Kernel | None:
-        """The compiled law (:func:`laws.law_kernel`); none with virtual-sensor delays (a HILS setting)."""
+        """The compiled law (:func:`laws.law_kernel`; nothing to advance when direct-feedthrough); none with
+        virtual-sensor delays (a HILS setting)."""
         p = self.params
         if p["sensor_delay_s"] or p["command_delay_s"]:
+            return None
+        if self.feedthrough:
+            return kernels.Kernel(kernels.nothing, ())
+        return kernels.Kernel(laws.law_kernel, self._law_state())
+
+    def output_kernel(self, h: float) -> kernels.Kernel | None:
+        """The compiled law as the output of a direct-feedthrough controller; none with virtual-sensor delays."""
+        p = self.params
+        if not self.feedthrough or p["sensor_delay_s"] or p["command_delay_s"]:
             return None
         return kernels.Kernel(laws.law_kernel, self._law_state())
 

@@ -34,9 +34,17 @@ class DelayLine:
         self.i = 0
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
-        if self.d == 0:
-            return u
-        out = self.buf[self.i].copy()
-        self.buf[self.i] = u
-        self.i = (self.i + 1) % self.d
+        """``y_k`` for the input ``u_k``, then ``u_k`` stored: :meth:`peek` and :meth:`push`."""
+        out = self.peek(u)
+        self.push(u)
         return out
+
+    def peek(self, u: np.ndarray) -> np.ndarray:
+        """``y_k = u_(k - d)`` for the input ``u_k``, without storing it."""
+        return u if self.d == 0 else self.buf[self.i].copy()
+
+    def push(self, u: np.ndarray) -> None:
+        """Store ``u_k`` (the line moves on one step)."""
+        if self.d:
+            self.buf[self.i] = u
+            self.i = (self.i + 1) % self.d

@@ -2,14 +2,29 @@
 
 A block is a small state machine vectorised over a leading batch axis::
 
-    outputs0 = block.reset(params, batch)     # outputs at t0: the block's initial tokens
-    outputs  = block.step(inputs, h)          # integrate [t_k, t_k + h] with inputs held,
-                                              # return the outputs at t_k + h
+    outputs0 = block.reset(params, batch)     # every output at t0
+    now      = block.output(inputs_k, h)      # its FEEDTHROUGH outputs at t_k, from input k (state unchanged)
+    later    = block.step(inputs_k, h)        # integrate [t_k, t_k + h] with input k held,
+                                              # return its other outputs at t_k + h
 
 ``inputs`` and ``outputs`` are dicts keyed by contract topic names (DESIGN 3, e.g.
-``"damper/velocity"``) holding float64 arrays of shape ``(batch,)``.  Every block is a Jacobi
-element: output k+1 depends on its state and on input k only, so a graph of blocks is the
-synchronous dataflow of DESIGN 4 and the offline engine and the ROS graph agree exactly.
+``"damper/velocity"``) holding float64 arrays of shape ``(batch,)``.  An output is one of two
+kinds (DESIGN 4):
+
+*sampled* (the default)
+    sample k+1 comes from the state and input k (:meth:`Block.step`); its value at t0 from
+    :meth:`Block.reset` is an *initial token*.  The plant's states, the road, a digital
+    controller with its computation delay.
+*direct-feedthrough* (listed by :meth:`Block.feedthrough_outputs`)
+    sample k comes from the state at t_k and input k (:meth:`Block.output`), then the state
+    advances over [t_k, t_k+1] (:meth:`Block.step`).  Physical elements: a damper's force, the
+    strut's force, the plant's accelerations (they feel the force of the same instant).  Their
+    value at t0 from :meth:`Block.reset` (the output at rest) is what a token on them carries
+    where the schedule must put one (:mod:`mr_sim.dataflow`).
+
+The schedule that fires them (order within a step, tokens) is derived from these declarations
+in one place, :mod:`mr_sim.dataflow`, for the offline engine and the ROS graph alike, so the
+two agree exactly.
 
 Parameters are declared once, as :class:`ParamSpec` tuples on the block class.  The same specs
 validate offline parameters (:func:`resolve_params`) and are turned into ROS parameter
@@ -150,6 +165,30 @@ class Block:
     PARAMS: ClassVar[tuple[ParamSpec, ...]] = ()
     INPUTS: ClassVar[tuple[str, ...]] = ()
     OUTPUTS: ClassVar[tuple[str, ...]] = ()
+    #: Outputs that are direct-feedthrough (sample k from input k); see :meth:`feedthrough_outputs`.
+    FEEDTHROUGH: ClassVar[tuple[str, ...]] = ()
+    #: The inputs each feedthrough output depends on (an output not listed depends on every input): a plant's
+    #: kinematics relative to the road depend on the road only, its accelerations on the damper force too.
+    DEPENDS: ClassVar[dict[str, tuple[str, ...]]] = {}
+    #: Inputs that may be read one step late (a measured feedback, e.g. the damper force into a controller):
+    #: where the schedule may put the token that opens a loop of direct-feedthrough blocks.
+    FEEDBACK: ClassVar[tuple[str, ...]] = ()
+
+    @classmethod
+    def feedthrough_outputs(cls, params: Mapping[str, Any]) -> tuple[str, ...]:
+        """The direct-feedthrough outputs with the resolved ``params`` (default :attr:`FEEDTHROUGH`; a
+        block whose kind depends on a parameter, e.g. the controller's ``compute_delay_steps``, overrides it)."""
+        return cls.FEEDTHROUGH
+
+    @classmethod
+    def depends_on(cls, output: str) -> tuple[str, ...]:
+        """The inputs that the feedthrough ``output`` is computed from (:attr:`DEPENDS`, else every input)."""
+        return cls.DEPENDS.get(output, cls.INPUTS)
+
+    @property
+    def feedthrough(self) -> tuple[str, ...]:
+        """The direct-feedthrough outputs of this block with its parameters (after :meth:`reset`)."""
+        return self.feedthrough_outputs(self.params)
 
     def __init__(self) -> None:
         self.params: dict = {}
@@ -189,7 +228,19 @@ class Block:
         raise NotImplementedError
 
     def step(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
+        """Advance the state over [t_k, t_k + h] with input k held; return the sampled outputs at t_k + h."""
         raise NotImplementedError
+
+    def output(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
+        """The direct-feedthrough outputs at t_k from the state at t_k and input k; the state is not changed
+        (:meth:`step` with the same inputs follows).  Only blocks with :attr:`feedthrough` outputs implement it."""
+        raise NotImplementedError(f"{self.NAME} has no direct-feedthrough outputs")
+
+    def exchange(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
+        """One step as the schedule fires it: the feedthrough outputs at t_k, then the state advanced to
+        t_k + h and the sampled outputs at t_k + h, in one dict (for callers that drive a block by hand)."""
+        out = self.output(inputs, h) if self.feedthrough else {}
+        return {**out, **self.step(inputs, h)}
 
     def prepare(self, h: float) -> None:
         """Get ready to step with ``h`` (e.g. compile what the step will need), so that the first step of a
@@ -202,6 +253,11 @@ class Block:
             self.step({}, h)
 
     def kernel(self, h: float):
-        """The compiled twin of :meth:`step` for the step ``h`` (a :class:`mr_core.kernels.Kernel`), or
-        ``None`` when the block has none; the engine asks only when kernels are enabled."""
+        """The compiled twin of :meth:`step` for the step ``h`` (a :class:`mr_core.kernels.Kernel` writing the
+        sampled outputs), or ``None`` when the block has none; the engine asks only when kernels are enabled."""
+        return None
+
+    def output_kernel(self, h: float):
+        """The compiled twin of :meth:`output` (a :class:`mr_core.kernels.Kernel` writing the feedthrough
+        outputs, state unchanged), or ``None``; needed, besides :meth:`kernel`, by a block with feedthrough outputs."""
         return None

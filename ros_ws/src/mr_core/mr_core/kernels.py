@@ -69,6 +69,12 @@ def kernel(fn: Callable) -> LazyKernel:
     return LazyKernel(fn)
 
 
+@kernel
+def nothing(state, inputs, outputs, h):
+    """The step kernel of a block without state and without sampled outputs (e.g. a viscous damper: all its
+    work is its output kernel)."""
+
+
 #: Jitables not yet registered with numba -> the function numba compiles where a kernel calls them.
 _PENDING: dict[Callable, Callable] = {}
 

@@ -62,6 +62,18 @@ that stays below the yield force, the post-yield root ``(R -+ F_y) / s`` otherwi
 The state is the spring force ``k (x2 - x1)``, the piston position predicted for the end of the
 step (a displacement input that differs from it, e.g. from a plant integrator, changes the
 spring deflection accordingly), the fluid momentum ``2 m_f u / dt`` and ``I_eff``.
+
+Coupling (DESIGN 4).  The damper is a direct-feedthrough element whose force at ``t_k`` depends on
+no input of the same instant: it is the compressibility spring's force ``k (x2 - x1)``, a state,
+with the piston on its path up to ``t_k`` (:meth:`MRDamper.output`); the current acts through the
+field lag.  So the plant integrates ``[t_k, t_k + h]`` with the force of ``t_k`` and no step of delay,
+and a controller with ``compute_delay_steps: 0`` may read it in the same step without closing a loop.
+The difference between the sampled piston position and the predicted one (``x2_k - x2_end``, the
+curvature of the motion over the last step, ``a h^2 / 2``) enters at the start of the step, where the
+stiff pre-yield fluid absorbs it within microseconds (``m_f / C_pre`` = 60 us); putting it in the
+output instead would put ``k (x2_k - x2_end)`` spikes into the force (measured on
+``sdof_linearised_skyhook``: the RMS second difference of the force 612 N instead of 53 N, and the
+same-instant product F v 7 % energy input where it is 1 %).
 """
 
 from __future__ import annotations
@@ -86,6 +98,8 @@ class MRDamper(Block):
     NAME = "mr_damper"
     INPUTS = ("damper/displacement", "damper/velocity", "damper/current_cmd")
     OUTPUTS = ("damper/force",)
+    FEEDTHROUGH = OUTPUTS
+    DEPENDS = {"damper/force": ()}  # a state at t_k (the module docstring, "Coupling")
     PARAMS = (
         ParamSpec("k", 1.0e7, f"fluid compressibility stiffness k in series with the valve ({_MODEL})",
                   "N/m", 1.0e3, 1.0e9),
@@ -139,8 +153,12 @@ class MRDamper(Block):
         self._lag_mid = np.exp(-self._odd * (0.5 * dt) / p["tau"])     # (n_sub, n)
         self._lag_end = np.exp(-h / p["tau"])
 
+    def output(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
+        """``F_k = k (x2 - x1)`` at ``t_k`` (N): the spring force, a state (module docstring, "Coupling")."""
+        return {"damper/force": self._force.copy()}
+
     def step(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
-        """Advance ``[t, t + h]`` with x2 linear at velocity v and the current held; return F(t + h).
+        """Advance ``[t, t + h]`` with x2 linear at velocity v and the current held (no sampled outputs).
 
         Works on the spring force ``y = k (x2 - x1)`` with its known ramp ``k v t`` removed and on
         the momentum ``p = 2 m_f u / dt``, so that each substep is, with ``R = p + y + k v (j + 1/2) dt``:
@@ -163,14 +181,22 @@ class MRDamper(Block):
         np.add(x2, v * h, out=self._x2_end)
         self._mom[...] = mom
         self._force = y
-        return {"damper/force": y.copy()}
+        return {}
+
+    def output_kernel(self, h: float) -> kernels.Kernel:
+        """The compiled output (:func:`_output_kernel`), on the arrays :meth:`kernel` updates."""
+        self.kernel(h)
+        return kernels.Kernel(_output_kernel, (self._force,))
 
     def kernel(self, h: float) -> kernels.Kernel:
         """The compiled step (:func:`_step_kernel`) over this damper's state and substep constants."""
         if h != self._h:
             self._prepare(h)
         for name in ("_force", "_x2_end", "_mom", "_i_eff"):  # own, contiguous: the kernel updates them in place
-            setattr(self, name, np.array(getattr(self, name), dtype=float))
+            value = getattr(self, name)
+            if not (type(value) is np.ndarray and value.flags.c_contiguous and value.flags.writeable
+                    and value.dtype == np.float64 and value.base is None):
+                setattr(self, name, np.array(value, dtype=float))
         p = self._p
         state = (self._force, self._x2_end, self._mom, self._i_eff, p["k"], p["F_y0"], p["F_ysat"], self._inv_isat,
                  p["I_max"], self._kdt2, self._beta, self._g1, self._g3, self._lag_mid, self._lag_end,
@@ -206,9 +232,8 @@ def _step_kernel(state, inputs, outputs, h):
     """:meth:`MRDamper.step` per batch element, with the same functions (compiled by numba)."""
     force, x2_end, mom, i_eff, k, fy0, fysat, inv_isat, i_max, kdt2, beta, g1, g3, lag_mid, lag_end, odd = state
     x2, v, cmd = inputs
-    out = outputs[0]
     n_sub = odd.size
-    for i in range(out.size):
+    for i in range(force.size):
         i_cmd, di, i_eff[i] = _lagged_current(i_eff[i], cmd[i], i_max[i], lag_end[i])
         kh = kdt2[i] * v[i]
         y = force[i] + k[i] * (x2[i] - x2_end[i])
@@ -220,4 +245,12 @@ def _step_kernel(state, inputs, outputs, h):
         x2_end[i] = x2[i] + v[i] * h
         mom[i] = m
         force[i] = y
-        out[i] = y
+
+
+@kernels.kernel
+def _output_kernel(state, inputs, outputs, h):
+    """:meth:`MRDamper.output` per batch element: the spring force (compiled by numba)."""
+    force = state[0]
+    out = outputs[0]
+    for i in range(out.size):
+        out[i] = force[i]

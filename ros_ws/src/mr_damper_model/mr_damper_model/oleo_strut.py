@@ -271,6 +271,11 @@ class OleoStrut(Block):
     NAME = "oleo_strut"
     INPUTS = ("landing/strut_displacement", "landing/strut_velocity", "landing/yield_stress_cmd")
     OUTPUTS = ("landing/strut_force",)
+    #: Direct-feedthrough on no input of the same instant (DESIGN 4): the force at t_k is that of the chamber
+    #: pressures at t_k, a state; a stroke the strut did not predict compresses the chambers at the start of the
+    #: step (:meth:`_at`), as in :class:`mr_damper_model.dynamic_damper.MRDamper`.
+    FEEDTHROUGH = OUTPUTS
+    DEPENDS = {"landing/strut_force": ()}
     PARAMS = (
         ParamSpec("flow_element", "orifice", "valve between the chambers: 'orifice' = Eq. 3-8 (passive strut, "
                   "Sec. 3.3.2), 'mr_valve' = the flow-mode MR valve (Sec. 3.3.1, Eqs. 3-6/3-7)",
@@ -328,8 +333,21 @@ class OleoStrut(Block):
         """Valve flow ``Q`` (m^3/s, chamber 2 -> 1) over the last substep."""
         return self._q.copy()
 
+    def _at(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Chamber pressures with the stroke at ``x``: a stroke the strut did not predict (``x - x_end``) has no
+        time to flow, it compresses the chambers; also returns chamber 1's fluid compliance."""
+        mdl = self._model
+        a1, a2 = mdl.a_2o - mdl.a_2i, mdl.a_2i
+        f1, c2 = fluid_compliances(self._p1, self._x_end, mdl)
+        dx = x - self._x_end
+        return gas_step(self._p1, a1 * dx, f1, mdl), self._p2 + a2 * dx / c2, f1
+
+    def output(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
+        """``F_s(t_k)`` (N): the force of the chamber pressures at ``t_k``."""
+        return {"landing/strut_force": strut_force((self._p1, self._p2), self._model)}
+
     def step(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
-        """Advance ``[t, t + h]`` with the stroke rate and yield stress held; return ``F_s(t + h)``."""
+        """Advance ``[t, t + h]`` with the stroke rate and yield stress held (no sampled outputs)."""
         if not h > 0.0:
             raise ValueError(f"{self.NAME}: step length h = {h!r} s must be > 0")
         mdl, n_sub = self._model, self.params["n_sub"]
@@ -337,10 +355,7 @@ class OleoStrut(Block):
         x = np.asarray(inputs["landing/strut_displacement"], dtype=float)
         v = np.asarray(inputs["landing/strut_velocity"], dtype=float)
         tau = np.maximum(np.asarray(inputs["landing/yield_stress_cmd"], dtype=float), 0.0)
-        p1, p2 = self._p1, self._p2
-        f1, c2 = fluid_compliances(p1, self._x_end, mdl)
-        dx = x - self._x_end                          # stroke the strut did not predict: no time to flow
-        p1, p2 = gas_step(p1, a1 * dx, f1, mdl), p2 + a2 * dx / c2
+        p1, p2, f1 = self._at(x)
         dt = h / n_sub
         for j in range(1, n_sub + 1):
             f1, c2 = fluid_compliances(p1, x + v * (j * dt), mdl)
@@ -351,7 +366,7 @@ class OleoStrut(Block):
             p1, p2 = gas_step(p1, dt * (q + a1 * v), f1, mdl), p2 + dt * (a2 * v - q) / c2
         self._p1, self._p2, self._q = p1, p2, q
         self._x_end = x + v * h
-        return {"landing/strut_force": strut_force((p1, p2), mdl)}
+        return {}
 
 
 #: Parameter sets of :class:`OleoStrut`.  Values not printed in the thesis are marked "assumed".

@@ -46,12 +46,12 @@ def sine_response(current_A: float, freq_hz: float, amp_mm: float, params: Mappi
     x, v = amp * np.sin(omega * t), amp * omega * np.cos(omega * t)
     damper = MRDamper()
     force = np.empty_like(t)
-    force[0] = damper.reset(params)["damper/force"][0]
+    damper.reset(params)
     current = np.array([float(current_A)])
-    for k in range(t.size - 1):
-        out = damper.step({"damper/displacement": x[k:k + 1], "damper/velocity": v[k:k + 1],
-                           "damper/current_cmd": current}, h)
-        force[k + 1] = out["damper/force"][0]
+    for k in range(t.size):  # direct-feedthrough: the force of sample k from the motion of sample k
+        inputs = {"damper/displacement": x[k:k + 1], "damper/velocity": v[k:k + 1], "damper/current_cmd": current}
+        force[k] = damper.output(inputs, h)["damper/force"][0]
+        damper.step(inputs, h)
     last = slice(t.size - per_cycle - 1, None)
     return {"t": t[last], "x": x[last], "v": v[last], "F": force[last]}
 

@@ -16,8 +16,10 @@ def drive(block, x, v, current, h):
     """Step ``block`` through sampled inputs (rows = steps); return the forces at t_1 .. t_N."""
     out = []
     for xk, vk, ik in zip(x, v, current):
-        out.append(block.step({"damper/displacement": np.atleast_1d(xk), "damper/velocity": np.atleast_1d(vk),
-                               "damper/current_cmd": np.atleast_1d(ik)}, h)["damper/force"])
+        u = {"damper/displacement": np.atleast_1d(xk), "damper/velocity": np.atleast_1d(vk),
+             "damper/current_cmd": np.atleast_1d(ik)}
+        block.step(u, h)
+        out.append(block.output(u, h)["damper/force"])  # the force at the step's end
     return np.array(out)
 
 
@@ -184,12 +186,12 @@ def test_viscous_damper():
     assert np.array_equal(damper.reset(batch=2)["damper/force"], [0.0, 0.0])
     inputs = {"damper/displacement": np.zeros(1), "damper/velocity": np.array([0.1]),
               "damper/current_cmd": np.array([2.0])}
-    assert np.array_equal(damper.step(inputs, 1e-3)["damper/force"], [200.0, 200.0])
+    assert np.array_equal(damper.output(inputs, 1e-3)["damper/force"], [200.0, 200.0])
     damper.set_runtime_params({"C_p": 1500.0})
-    assert np.array_equal(damper.step(inputs, 1e-3)["damper/force"], [150.0, 150.0])
+    assert np.array_equal(damper.output(inputs, 1e-3)["damper/force"], [150.0, 150.0])
     damper.reset({"C_p": np.array([1000.0, 3000.0])})
     inputs["damper/velocity"] = np.array([0.2, -0.1])
-    assert np.array_equal(damper.step(inputs, 1e-3)["damper/force"], [200.0, -300.0])
+    assert np.array_equal(damper.output(inputs, 1e-3)["damper/force"], [200.0, -300.0])
     for bad in (-1.0, 2e5):
         with pytest.raises(ParameterError):
             damper.set_runtime_params({"C_p": bad})

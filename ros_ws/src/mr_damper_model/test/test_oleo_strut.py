@@ -52,9 +52,10 @@ def drive(strut, x, v, h, tau=0.0):
     """Step ``strut`` through sampled strokes and rates; return the forces at t_1 .. t_N."""
     out = []
     for xk, vk in zip(x, v):
-        out.append(strut.step({"landing/strut_displacement": np.atleast_1d(xk),
-                               "landing/strut_velocity": np.atleast_1d(vk),
-                               "landing/yield_stress_cmd": np.atleast_1d(tau)}, h)["landing/strut_force"])
+        u = {"landing/strut_displacement": np.atleast_1d(xk), "landing/strut_velocity": np.atleast_1d(vk),
+             "landing/yield_stress_cmd": np.atleast_1d(tau)}
+        strut.step(u, h)
+        out.append(strut.output(u, h)["landing/strut_force"])  # the force at the step's end
     return np.array(out)
 
 

@@ -78,9 +78,10 @@ class Host:
         for node in self.nodes:
             if hasattr(node, "connect"):
                 node.connect()
-        # sources step before the pacer in each tick, so the plant integrates with the road of this step
+        # the pacer steps before the sources in each tick: it lets the in-process elements answer its feedthrough
+        # outputs within its tick, and the road's next sample must not reach it before its step is done
         clocked = [n for n in self.nodes if getattr(n, "realtime_schedule", None) is not None]
-        self.clocked = sorted(clocked, key=lambda n: n.ROLE is Role.PACER)
+        self.clocked = sorted(clocked, key=lambda n: n.ROLE is not Role.PACER)
         gc.collect()
         gc.freeze()  # start-up objects are never scanned again (a full collection here took 125 ms)
 

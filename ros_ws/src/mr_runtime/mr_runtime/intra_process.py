@@ -59,6 +59,11 @@ class IntraProcessBus:
         for _, callback in self.subscribers.get(topic, ()):
             self._pending.append((callback, value, stamp_ns))
 
+    def call_soon(self, fn: Callable[[], None]) -> None:
+        """Queue ``fn()`` behind the deliveries pending now (a node that fires once the samples published with
+        its trigger have all arrived)."""
+        self._pending.append((lambda _v, _s: fn(), 0.0, 0))
+
     def pending(self) -> int:
         return len(self._pending)
 

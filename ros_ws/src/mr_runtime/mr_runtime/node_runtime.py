@@ -7,8 +7,11 @@ in one of two clock modes:
 lockstep
     Synchronous dataflow over reliable keep-all topics.  Nothing is published until every
     output has its expected subscribers and every input a publisher (``lockstep.peers``).  The
-    node then publishes its initial tokens (the block's outputs at t0) and fires step k once it
-    holds the k-th message of every input.  The *pacer* (the plant) also publishes ``/clock``
+    node then publishes its initial tokens (the block's sampled outputs at t0; an input listed in
+    ``lockstep.tokens`` holds one too, put there by the schedule, :mod:`mr_sim.dataflow`).  A
+    direct-feedthrough output of step k is published as soon as the inputs it depends on hold
+    their k-th message; step k fires (the block advances, its sampled outputs of step k+1 are
+    published) once every input holds its k-th message.  The *pacer* (the plant) also publishes ``/clock``
     and stops after ``steps`` steps; a *source* (the road) fires on ``/clock``, one sample ahead.
     A step that cannot complete within ``lockstep.timeout_s`` fails the node naming the missing
     topics and their publishers.
@@ -18,8 +21,11 @@ realtime
     sleeps until the next step is due; a late tick is caught up with the inputs held, a backlog
     beyond ``realtime.max_catchup`` is skipped.  A source in another process than the pacer
     takes ``t0`` from the pacer (``/mrs/schedule``).  Elements fire when their trigger input (the
-    first) arrives and hold every other input.  Control-path subscriptions keep only the
-    freshest sample (depth 1), so no old command is ever replayed from a queue.
+    first) arrives and hold every other input; arriving in-process, they fire once the samples
+    published with it are delivered too.  The pacer publishes its feedthrough outputs group by
+    group and lets the in-process elements answer in between (the damper's force of the plant's
+    latest kinematics), then steps: Gauss-Seidel within the tick, as in lockstep.  Control-path
+    subscriptions keep only the freshest sample (depth 1), so no old command is ever replayed from a queue.
 
 Inputs arrive in-process (:mod:`mr_runtime.intra_process`, when the publisher is a node of the same
 process) or over DDS.  An input's *age* is the time since its source stamped it: the publication
@@ -111,13 +117,29 @@ class BlockNode(Node):
             ros_io.ParameterDescriptor(description="expected subscribers per output, 'topic=count'",
                                        read_only=True)).value
         self.peers = dict(_parse_peer(p) for p in peers if p)
+        tokens = self.declare_parameter(
+            "lockstep.tokens", [""],
+            ros_io.ParameterDescriptor(description="inputs that hold an initial token, 'topic=value' (the schedule "
+                                       "puts one where it opens a loop of direct-feedthrough blocks)",
+                                       read_only=True)).value
+        self.tokens = dict(_parse_token(t) for t in tokens if t)
         self.block_cls: type[Block] = self.MODELS[node_values["model"]]
         self.inputs = self.block_cls.INPUTS
         self.block_params = self._declare(self.block_cls.PARAMS)
+        self.feedthrough = self.block_cls.feedthrough_outputs(self.block_params)
+        self.sampled = tuple(t for t in self.block_cls.OUTPUTS if t not in self.feedthrough)
+        self._groups = _groups(self.block_cls, self.feedthrough)  # feedthrough outputs by the inputs they need
+        self._done: set[int] = set()  # lockstep: the groups published for the current step
+        self._final = False  # lockstep pacer: the last sample's feedthrough outputs are all that remains
+        unknown = sorted(set(self.tokens) - set(self.inputs))
+        if unknown:
+            raise ParameterError(f"{name}: parameter 'lockstep.tokens' names {', '.join(unknown)}, which is not an "
+                                 f"input; allowed: {', '.join(self.inputs)}")
         self.extra = self._declare(self.EXTRA_PARAMS)
         self._t0_outputs: dict | None = None  # the initial tokens from make_block, used once at the start
         self.block: Block | None = self.make_block()
         self._kernel = None
+        self._out_kernel = None
         self.enabled = True  # a lifecycle subclass gates running on its active state
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -210,14 +232,26 @@ class BlockNode(Node):
         return values
 
     def step_block(self, inputs: dict) -> dict | None:
-        """Advance the block one step (its compiled kernel where it has one); None: publish nothing."""
+        """Advance the block one step (its compiled kernel where it has one) and return its sampled outputs of
+        the next step; None: publish nothing."""
         if self._kernel is not None:
-            fn, state, ins, outs = self._kernel
-            for arr, t in zip(ins, self.inputs):
-                arr[0] = inputs[t]
-            fn(state, ins, outs, self.h)
-            return dict(zip(self.block_cls.OUTPUTS, outs))
+            return self._call(self._kernel, inputs, self.sampled)
         return self.block.step({t: np.array([v]) for t, v in inputs.items()}, self.h)
+
+    def output_block(self, inputs: dict) -> dict | None:
+        """The block's feedthrough outputs of this step (its compiled output kernel where it has one); None:
+        publish nothing."""
+        if self._out_kernel is not None:
+            return self._call(self._out_kernel, inputs, self.feedthrough)
+        return self.block.output({t: np.array([v]) for t, v in inputs.items()}, self.h)
+
+    def _call(self, loaded: tuple, inputs: dict, outputs: tuple[str, ...]) -> dict:
+        """One call of a loaded kernel (:meth:`_load_kernel`) on this step's inputs; its outputs by topic."""
+        fn, state, ins, outs = loaded
+        for arr, t in zip(ins, self.inputs):
+            arr[0] = inputs[t]
+        fn(state, ins, outs, self.h)
+        return dict(zip(outputs, outs))
 
     def input_age(self, topic: str, now_ns: int | None = None) -> float:
         """Age [s] of the held value of ``topic``: since its source stamped it (since the run started when
@@ -283,25 +317,32 @@ class BlockNode(Node):
         return SetParametersResult(successful=True)
 
     def _load_kernel(self) -> None:
-        """The block's compiled step for a batch of one, compiled now (never on the realtime path)."""
-        self._kernel = None
+        """The block's compiled step (and output) for a batch of one, compiled now (never on the realtime path)."""
+        self._kernel = self._out_kernel = None
         if self.block is None:
             return
         self.block.prepare(self.h)
         if not kernels.ENABLED:
             return
+        out_kernel = self.block.output_kernel(self.h) if self.feedthrough else None
         kernel = self.block.kernel(self.h)
-        if kernel is None:
+        if kernel is None or (self.feedthrough and out_kernel is None):
             return
         ins = tuple(np.zeros(1) for _ in self.inputs)
-        outs = tuple(np.zeros(1) for _ in self.block_cls.OUTPUTS)
-        fn = kernel.fn.compiled
-        # compile (or load) for exactly these argument types by one step on the real state, then undo it
-        saved = [(a, a.copy()) for a in kernel.state if a.flags.writeable]
-        fn(kernel.state, ins, outs, self.h)
-        for a, copy in saved:
-            a[...] = copy
-        self._kernel = (fn, kernel.state, ins, outs)
+        loaded = []
+        for k, outputs in ((out_kernel, self.feedthrough), (kernel, self.sampled)):
+            if k is None:
+                loaded.append(None)
+                continue
+            outs = tuple(np.zeros(1) for _ in outputs)
+            fn = k.fn.compiled
+            # compile (or load) for exactly these argument types by one call on the real state, then undo it
+            saved = [(a, a.copy()) for a in k.state if a.flags.writeable]
+            fn(k.state, ins, outs, self.h)
+            for a, copy in saved:
+                a[...] = copy
+            loaded.append((fn, k.state, ins, outs))
+        self._out_kernel, self._kernel = loaded
 
     # ----------------------------------------------------------------- wiring
     def connect(self) -> None:
@@ -357,6 +398,13 @@ class BlockNode(Node):
             self.lockstep_schedule.push(topic, value)
             self._fire_ready()
         elif self._state is NodeState.RUNNING and self.ROLE is Role.ELEMENT and topic == self.inputs[0]:
+            if self.bus.is_internal(topic):  # fire once the samples published with the trigger are delivered too
+                self.bus.call_soon(self._fire_held)
+            else:
+                self._step(self.held, self.k)
+
+    def _fire_held(self) -> None:
+        if self._state is NodeState.RUNNING:
             self._step(self.held, self.k)
 
     def _on_clock(self) -> None:
@@ -369,13 +417,22 @@ class BlockNode(Node):
             self.realtime_schedule.start(time.monotonic() - (time.time_ns() - t0_ns) * 1e-9)
 
     def _fire_ready(self) -> None:
-        if self._state is not NodeState.RUNNING:
-            return
+        """Lockstep: publish the feedthrough groups of step k whose inputs are there, and fire the steps whose
+        inputs are all there."""
         sched = self.lockstep_schedule
-        while sched.ready():
-            self._step(sched.pop(), self.k)
-            if self._state is not NodeState.RUNNING:
+        while self._state is NodeState.RUNNING:
+            for i, (outs, deps) in enumerate(self._groups):
+                if i not in self._done and all(sched.queues[t] for t in deps):
+                    values = {t: q[0] if q else self.held[t] for t, q in sched.queues.items()}
+                    self._output(values, outs)
+                    self._done.add(i)
+            if self._final:
+                if len(self._done) == len(self._groups):
+                    self._finish()
                 return
+            if not sched.ready():
+                return
+            self._step(sched.pop(), self.k)
 
     # ----------------------------------------------------------------- stepping
     def tick(self, now: float) -> None:
@@ -402,12 +459,22 @@ class BlockNode(Node):
             self.block.skip(n, self.h)
         self.k += n
 
+    def _output(self, values: dict, outs: tuple[str, ...]) -> None:
+        """Publish the feedthrough outputs ``outs`` of step k from ``values``, the inputs of step k."""
+        filtered = self.filter_inputs(dict(values)) if values else {}
+        out = self.output_block(filtered)
+        if out is not None:
+            self._publish({t: out[t] for t in outs}, time.time_ns(), self.k)
+
     def _step(self, values: dict, k: int) -> None:
         t_start = time.perf_counter()
         now_ns = time.time_ns()
         if self.k == 0 and not self.lockstep:  # start-up is not staleness: the initial tokens are as old as the run
             self._source_ns = {t: now_ns for t in self._source_ns}
-        filtered = self.filter_inputs(dict(values)) if values else {}
+        if self.lockstep:
+            filtered = self.filter_inputs(dict(values)) if values else {}
+        else:
+            filtered = self._realtime_outputs(values)
         out = self.step_block(filtered)
         if out is None:
             return
@@ -415,24 +482,45 @@ class BlockNode(Node):
         if slow and (not every or (k + 1) % every == 0):
             _busy(slow)
         self.k += 1
-        self._publish(out, now_ns)
+        self._done.clear()
+        self._publish(out, now_ns, self.k, clock=True)
         self.latency.append(time.perf_counter() - t_start)
         if not self.lockstep and self._live:
             self.input_ages.append(max(self.input_age(t, now_ns) for t in self._live))
         self._last_progress = time.monotonic()
-        if self.lockstep and self.ROLE is Role.PACER and (self.lockstep_schedule.steps and self.k >= self.steps):
-            self._finish()
-        elif self.ROLE is Role.PACER and getattr(self.block, "finished", False):
+        if self.ROLE is not Role.PACER:
+            return
+        last = (self.lockstep and self.lockstep_schedule.steps and self.k >= self.steps) or getattr(
+            self.block, "finished", False)
+        if last and self.lockstep and self._groups:
+            self._final = True  # the feedthrough outputs of the last sample are still to come (_fire_ready)
+        elif last:
             self._finish()
 
-    def _publish(self, out: dict, now_ns: int) -> None:
-        """Publish one step's outputs: in-process to the process's subscribers, on DDS when something outside
-        the process subscribes (or always, for a node on its own).  Lockstep stamps are k h, realtime the
-        step's wall time."""
-        stamp_ns = int(round(self.k * self.h * 1e9)) if self.lockstep else now_ns
+    def _realtime_outputs(self, values: dict) -> dict:
+        """Realtime: publish the feedthrough outputs of this step from the held inputs, group by group; the
+        pacer lets the in-process elements answer each group (e.g. the damper the plant's kinematics) before
+        the next, and steps with their answers.  Returns the inputs to step with."""
+        filtered = self.filter_inputs(dict(values)) if values else {}
+        for outs, _ in self._groups:
+            out = self.output_block(filtered)
+            if out is None:
+                break
+            self._publish({t: out[t] for t in outs}, time.time_ns(), self.k)
+            if self.ROLE is Role.PACER:
+                self.bus.drain()
+                filtered = self.filter_inputs(dict(self.held))
+        return filtered
+
+    def _publish(self, out: dict, now_ns: int, k: int, clock: bool = False) -> None:
+        """Publish outputs of sample ``k``: in-process to the process's subscribers, on DDS when something
+        outside the process subscribes (or always, for a node on its own); with ``clock``, the pacer's
+        ``/clock`` too.  Lockstep stamps are k h, realtime the step's wall time."""
+        stamp_ns = int(round(k * self.h * 1e9)) if self.lockstep else now_ns
         bus, dds = self.bus, self._dds_out
-        for topic, pub in self.pubs.items():
-            value = float(out[topic][0])
+        for topic, value in out.items():
+            pub = self.pubs[topic]
+            value = float(value[0])
             if not math.isfinite(value):  # never put a non-finite value on the wire (DESIGN 7)
                 self.nonfinite_outputs += 1
                 self.get_logger().error(f"block computed {value!r} for '{topic}' at step {self.k}: publishing the "
@@ -443,10 +531,10 @@ class BlockNode(Node):
             bus.publish(self._abs[topic], value, stamp_ns)
             if dds[topic]:
                 pub.publish(ros_io.fill_msg(self._msgs[topic], value, stamp_ns, self.get_name()))
-        if self.clock_pub is not None:
-            bus.publish(topics.CLOCK_TOPIC, self.k * self.h, stamp_ns)
+        if clock and self.clock_pub is not None:
+            bus.publish(topics.CLOCK_TOPIC, k * self.h, stamp_ns)
             if dds[topics.CLOCK_TOPIC]:
-                self.clock_pub.publish(ClockMsg(clock=ros_io.stamp(self.k * self.h)))
+                self.clock_pub.publish(ClockMsg(clock=ros_io.stamp(k * self.h)))
 
     def _finish(self) -> None:
         self._state = NodeState.FINISHED
@@ -530,10 +618,13 @@ class BlockNode(Node):
         fresh = self.k == 0 and self._t0_outputs is not None
         out = self._t0_outputs if fresh else self.block.reset(self.block.params)  # a road's reset takes ~30 ms
         self._t0_outputs = None
-        out = {t: np.asarray(v) for t, v in out.items()}
+        out = {t: np.asarray(v) for t, v in out.items() if not (self.lockstep and t in self.feedthrough)}
         if not fresh:
             self._load_kernel()  # on the reset block's state (compiled already: no compilation here)
-        self._publish(out, time.time_ns())
+        if self.lockstep and self.k == 0:
+            for topic, value in self.tokens.items():  # the schedule's tokens on this node's inputs
+                self.lockstep_schedule.push(topic, value)
+        self._publish(out, time.time_ns(), self.k, clock=True)
         sched = self.realtime_schedule
         if self.schedule_pub is not None:  # the pacer owns the schedule; sources take its t0 (_on_schedule)
             sched.start(self._t_start + self.h)  # step 0 (t0 -> t0 + h) is due one step after the tokens
@@ -639,3 +730,20 @@ def _busy(seconds: float) -> None:
 def _parse_peer(text: str) -> tuple[str, int]:
     topic, _, count = text.partition("=")
     return topics.absolute(topic.strip()), int(count)
+
+
+def _parse_token(text: str) -> tuple[str, float]:
+    topic, _, value = text.partition("=")
+    try:
+        return topic.strip().lstrip("/"), float(value)
+    except ValueError:
+        raise ParameterError(f"parameter 'lockstep.tokens': {text!r} is invalid; allowed: 'topic=value' with a "
+                             "finite number") from None
+
+
+def _groups(block_cls: type[Block], feedthrough: tuple[str, ...]) -> list[tuple[tuple[str, ...], tuple[str, ...]]]:
+    """The feedthrough outputs grouped by the inputs they depend on, the groups needing fewer inputs first."""
+    groups: dict[tuple[str, ...], list[str]] = {}
+    for t in feedthrough:
+        groups.setdefault(tuple(sorted(block_cls.depends_on(t))), []).append(t)
+    return sorted(((tuple(outs), deps) for deps, outs in groups.items()), key=lambda g: len(g[1]))

@@ -1,10 +1,13 @@
 """The offline engine's time loop compiled with numba, for graphs whose blocks all have kernels.
 
 :func:`mr_sim.engine.simulate` runs the same synchronous dataflow (DESIGN 4) in Python,
-calling each block's numpy ``step``; this module runs it inside one compiled function.  The bus
-is a ``(topics, batch)`` array: every step each block's kernel (:mod:`mr_core.kernels`) reads
-its input rows of the bus of step k and writes its output rows of the bus of step k + 1, which
-then replaces the first -- the Jacobi schedule of the Python loop.  Histories of the kept topics
+calling each block's numpy ``output`` and ``step``; this module runs it inside one compiled
+function, on the same schedule (:mod:`mr_sim.dataflow`).  The bus is a ``(topics, batch)``
+array of the samples of step k: every step the output kernels write the feedthrough rows of step
+k in the schedule's order, then each block's step kernel reads its input rows and writes its
+sampled output rows of step k + 1 into a second array, whose sampled rows then replace the first's.
+A reader of a topic that holds a token reads a third array, ``held``, the samples of step k - 1
+of those rows.  Histories of the kept topics
 and the streamed metrics (:class:`mr_sim.metrics.StreamingMetrics`, by the same
 :func:`mr_sim.metrics.accumulate`) are accumulated in the loop.
 
@@ -27,7 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from mr_core.block import Block
-from mr_core.kernels import ENABLED, Kernel
+from mr_core.kernels import ENABLED
+from mr_sim.dataflow import Schedule
 from mr_sim.metrics import accumulate
 
 #: Modules whose code a kernel may call but that are not the workspace's (their changes need no recompile).
@@ -42,10 +46,12 @@ accumulate = lazy_accumulate.compiled
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def loop(k_begin, k_end, steps, h, bus, new, states, metric_rows, start, sq, peak, sample, kept_rows, hist):
+def loop(k_begin, k_end, steps, h, bus, new, held, states, sampled_rows, token_rows, metric_rows, start, sq, peak,
+         sample, kept_rows, hist):
 {views}
-    topics, n = bus.shape
+    n = bus.shape[1]
     for k in range(k_begin, k_end):
+{outputs}
         for j in range(kept_rows.size):
             for i in range(n):
                 hist[k, j, i] = bus[kept_rows[j], i]
@@ -57,7 +63,10 @@ def loop(k_begin, k_end, steps, h, bus, new, states, metric_rows, start, sq, pea
         if k == steps:
             break
 {calls}
-        for j in range(topics):
+        for j in token_rows:
+            for i in range(n):
+                held[j, i] = bus[j, i]
+        for j in sampled_rows:
             for i in range(n):
                 bus[j, i] = new[j, i]
 '''
@@ -65,55 +74,96 @@ def loop(k_begin, k_end, steps, h, bus, new, states, metric_rows, start, sq, pea
 _loaded: dict[str, Callable] = {}
 
 
-def kernels_of(blocks: dict[str, Block], h: float) -> list[Kernel] | None:
-    """Every block's kernel, or ``None`` if kernels are disabled or any block has none (then the numpy loop runs)."""
+def kernels_of(blocks: dict[str, Block], schedule: Schedule, h: float) -> dict[str, tuple] | None:
+    """``node -> (output kernel or None, step kernel)``, or ``None`` if kernels are disabled or any block lacks one
+    it needs (then the numpy loop runs)."""
     if not ENABLED:
         return None
-    found = [block.kernel(h) for block in blocks.values()]
-    return None if any(k is None for k in found) else found
+    found = {}
+    for name, block in blocks.items():
+        pair = (block.output_kernel(h) if block.feedthrough else None, block.kernel(h))
+        if pair[1] is None or (block.feedthrough and pair[0] is None):
+            return None
+        found[name] = pair
+    return found
 
 
-def run(blocks: dict[str, Block], kernels: list[Kernel], bus: dict[str, np.ndarray], n: int, steps: int, h: float,
-        metrics, keep: list[str], progress: Callable[[int, int], None] | None = None) -> dict[str, np.ndarray]:
+def run(blocks: dict[str, Block], schedule: Schedule, kernels: dict[str, tuple], bus: dict[str, np.ndarray], n: int,
+        steps: int, h: float, metrics, keep: list[str],
+        progress: Callable[[int, int], None] | None = None) -> dict[str, np.ndarray]:
     """Run steps 0..``steps`` compiled; returns the histories of ``keep``, shape ``(steps + 1, n)``.
 
-    ``metrics`` is updated in place; the blocks' states are advanced in place (they may go on
-    with their numpy ``step``).
+    ``kernels`` as :func:`kernels_of` gives them.  ``metrics`` is updated in place; the blocks' states are
+    advanced in place (they may go on with their numpy ``step``).
     """
     names = list(bus)
     row = {t: i for i, t in enumerate(names)}
-    wiring = [([row[t] for t in b.INPUTS], [row[t] for t in b.OUTPUTS]) for b in blocks.values()]
-    loop = _compiled([k.fn for k in kernels], wiring)
-    cur = np.empty((len(names), n))
+    index = {name: i for i, name in enumerate(schedule.nodes)}
+    wiring = []
+    for name in schedule.nodes:
+        b, delayed = blocks[name], set(schedule.delayed_inputs(name))
+        wiring.append(([("held" if t in delayed else "bus", row[t]) for t in b.INPUTS],
+                       [row[t] for t in b.OUTPUTS if t not in b.feedthrough]))
+    # an evaluation writes the rows of its outputs; the kernel's other feedthrough outputs go to scratch rows
+    scratch = len(names)
+    evaluations = []
+    for name, outs in schedule.order:
+        rows = []
+        for t in blocks[name].feedthrough:
+            rows.append(row[t] if t in outs else scratch)
+            scratch += t not in outs
+        evaluations.append((index[name], rows))
+    loop = _compiled([(kernels[name][0].fn if kernels[name][0] is not None else None, kernels[name][1].fn)
+                      for name in schedule.nodes], wiring, evaluations)
+    cur = np.empty((scratch, n))
     for t, v in bus.items():
         cur[row[t]] = v
     new = cur.copy()
+    held = cur.copy()
+    feedthrough = {t for b in blocks.values() for t in b.feedthrough}
+    tokens = {e.topic for e in schedule.tokens}
+    sampled_rows = np.array([row[t] for t in names if t not in feedthrough], dtype=np.int64)
+    token_rows = np.array([row[t] for t in names if t in tokens], dtype=np.int64)
     hist = np.empty((steps + 1, len(keep), n))
     metric_rows = np.array([row[t] for t in metrics.signals.values()], dtype=np.int64)
     kept_rows = np.array([row[t] for t in keep], dtype=np.int64)
     sample = np.empty_like(metrics.sq)
-    states = tuple(k.state for k in kernels)
+    states = tuple((kernels[name][0].state if kernels[name][0] is not None else (), kernels[name][1].state)
+                   for name in schedule.nodes)
     chunk = max(1, (steps + 1) // 100) if progress else steps + 1
     for k_begin in range(0, steps + 1, chunk):
         k_end = min(steps + 1, k_begin + chunk)
-        loop(k_begin, k_end, steps, h, cur, new, states, metric_rows, metrics.start, metrics.sq, metrics.peak, sample,
-             kept_rows, hist)
+        loop(k_begin, k_end, steps, h, cur, new, held, states, sampled_rows, token_rows, metric_rows, metrics.start,
+             metrics.sq, metrics.peak, sample, kept_rows, hist)
         metrics.absorb(k_end - k_begin)
         if progress:
             progress(min(k_end, steps), steps)
     return {t: hist[:, j, :] for j, t in enumerate(keep)}
 
 
-def _compiled(fns: list[Callable], wiring: list[tuple[list[int], list[int]]]) -> Callable:
-    """The generated loop for these kernels and rows, imported from the cache directory."""
-    imports, views, calls = [], [], []
-    for i, (fn, (ins, outs)) in enumerate(zip(fns, wiring)):
-        imports.append(f"from {fn.__module__} import {fn.__name__} as lazy_{i}\nkernel_{i} = lazy_{i}.compiled")
+def _compiled(fns: list[tuple], wiring: list[tuple], evaluations: list[tuple[int, list[int]]]) -> Callable:
+    """The generated loop for these ``(output kernel, step kernel)`` functions (per node), rows and evaluations
+    (node index, rows of its feedthrough outputs), imported from the cache directory.  Output kernels write the
+    bus of step k in the schedule's order; step kernels write ``new`` (the sampled rows of step k + 1)."""
+    imports, views, outputs, calls, modules = [], [], [], [], [accumulate.__module__]
+    for i, ((out_fn, step_fn), (ins, st_rows)) in enumerate(zip(fns, wiring)):
+        ins_src = "(" + "".join(f"{src}[{r}], " for src, r in ins) + ")"
         # row views and state tuples unpacked once: per step they would cost a reference-count update per array
-        views.append(f"    state_{i}, in_{i}, out_{i} = states[{i}], {_rows('bus', ins)}, {_rows('new', outs)}")
+        views.append(f"    (ostate_{i}, state_{i}), in_{i} = states[{i}], {ins_src}")
+        modules.append(step_fn.__module__)
+        imports.append(f"from {step_fn.__module__} import {step_fn.__name__} as lazy_{i}\n"
+                       f"kernel_{i} = lazy_{i}.compiled")
+        views.append(f"    out_{i} = {_rows('new', st_rows)}")
         calls.append(f"        kernel_{i}(state_{i}, in_{i}, out_{i}, h)")
+        if out_fn is not None:
+            modules.append(out_fn.__module__)
+            imports.append(f"from {out_fn.__module__} import {out_fn.__name__} as lazy_o{i}\n"
+                           f"kernel_o{i} = lazy_o{i}.compiled")
+    for j, (i, rows) in enumerate(evaluations):
+        views.append(f"    eval_{j} = {_rows('bus', rows)}")
+        outputs.append(f"        kernel_o{i}(ostate_{i}, in_{i}, eval_{j}, h)")
     source = _TEMPLATE.format(imports="\n".join(imports), views="\n".join(views), calls="\n".join(calls),
-                              fingerprint=_fingerprint([fn.__module__ for fn in fns] + [accumulate.__module__]))
+                              outputs="\n".join(outputs) or "        pass", fingerprint=_fingerprint(modules))
     digest = hashlib.sha256(source.encode()).hexdigest()[:16]
     if digest not in _loaded:
         path = _cache_dir() / f"loop_{digest}.py"

@@ -1,7 +1,10 @@
 """The offline engine: a graph's blocks wired in-process with the graph's schedule (DESIGN 2).
 
-Every block is a Jacobi element (output k+1 from input k; initial tokens at t0), exactly as the
-lockstep ROS graph fires them, so one scenario gives the same numbers both ways.  The run ends at
+The graph is fired on its schedule (:mod:`mr_sim.dataflow`, DESIGN 4), exactly as the lockstep ROS
+graph fires it, so one scenario gives the same numbers both ways: in each step k the blocks' direct-
+feedthrough outputs (the damper force from the plant's x_k, the plant's accelerations with that force)
+are computed in the schedule's order, then every block advances over [t_k, t_k+1] and its sampled
+outputs give step k+1 (initial tokens at t0).  The run ends at
 the scenario's duration or when the plant block reports ``finished`` (e.g. tyre lift-off).  Blocks are
 vectorised: ``simulate(..., batch={"controller": {"I_max": np.linspace(0, 1, 1000)}})`` runs a
 thousand configurations as one batch.  Histories are kept only for the topics asked for
@@ -26,8 +29,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mr_core import topics
-from mr_core.block import Block, ParameterError, batch_size
+from mr_core.block import Block, ParameterError, as_batch, batch_size
 from mr_sim import compiled_loop
+from mr_sim.dataflow import Schedule, schedule_of
 from mr_sim.graph import GraphLike
 from mr_sim.metrics import StreamingMetrics
 
@@ -39,6 +43,7 @@ class SimResult:
     metrics: dict
     series: dict[str, np.ndarray] = field(default_factory=dict)
     backend: str = "numpy"  # the loop that ran: "compiled" (numba kernels) or "numpy"
+    schedule: Schedule | None = None  # the exchange schedule the run used
 
     def frames(self, graph: GraphLike) -> dict[str, str]:
         """frame_id of each stamped topic: the node that publishes it."""
@@ -82,16 +87,19 @@ def simulate(graph: GraphLike, batch: dict | None = None, keep: Iterable[str] | 
     a hundred times per run; ``backend``: "auto" (compiled where possible) or "numpy".
     """
     blocks, bus, n = build_blocks(graph, batch)
-    return run(graph, blocks, bus, n, keep, progress, observe, backend)
+    return run(graph, blocks, bus, n, keep, progress, observe, backend, schedule_of(graph, batch))
 
 
 def run(graph: GraphLike, blocks: dict[str, Block], bus: dict, n: int, keep: Iterable[str] | None = "all",
         progress: Callable[[int, int], None] | None = None,
-        observe: Callable[[int, dict], None] | None = None, backend: str = "auto") -> SimResult:
-    """Run ``blocks`` (as :func:`build_blocks` made them for ``graph``) from the initial tokens ``bus``.
+        observe: Callable[[int, dict], None] | None = None, backend: str = "auto",
+        schedule: Schedule | None = None) -> SimResult:
+    """Run ``blocks`` (as :func:`build_blocks` made them for ``graph``) from their outputs at t0, ``bus``.
 
     Runs steps 0..``graph.steps``, or until the pacer block's ``finished`` turns true (e.g. tyre
-    lift-off); the blocks are advanced in place.  Arguments as :func:`simulate`.
+    lift-off); the blocks are advanced in place.  ``observe(k, bus)`` sees the samples of step k with
+    every block's state at t_k.  ``schedule``: the graph's (:func:`mr_sim.dataflow.schedule_of`, derived
+    from the blocks when not given).  Other arguments as :func:`simulate`.
     """
     if backend not in ("auto", "numpy"):
         raise ValueError(f"backend = {backend!r} is invalid; allowed: 'auto' or 'numpy'")
@@ -102,40 +110,59 @@ def run(graph: GraphLike, blocks: dict[str, Block], bus: dict, n: int, keep: Ite
         raise ValueError(f"keep: unknown topic(s) {', '.join(unknown)}; the graph's topics: {', '.join(bus)}")
     metrics = StreamingMetrics(h, graph.skip_s, n, topics=bus)
     pacer = next(blocks[name] for name, spec in graph.nodes.items() if spec.role == "pacer")
+    if schedule is None:
+        schedule = schedule_of(graph, {name: b.params for name, b in blocks.items()})
     kernels = None
     if backend == "auto" and observe is None and not hasattr(pacer, "finished"):
-        kernels = compiled_loop.kernels_of(blocks, h)
+        kernels = compiled_loop.kernels_of(blocks, schedule, h)
     if kernels is not None:
-        series = compiled_loop.run(blocks, kernels, bus, n, steps, h, metrics, names, progress)
+        series = compiled_loop.run(blocks, schedule, kernels, bus, n, steps, h, metrics, names, progress)
     else:
-        steps, series = _python_loop(blocks, bus, n, steps, h, metrics, names, pacer, progress, observe)
+        steps, series = _python_loop(blocks, schedule, bus, n, steps, h, metrics, names, pacer, progress, observe)
     if keep == "all":
         series[topics.CLOCK_TOPIC] = np.arange(steps + 1) * h
     if n == 1:
         series = {t: v.reshape(-1) for t, v in series.items()}
     return SimResult(steps=steps, h=h, metrics=metrics.result(), series=series,
-                     backend="numpy" if kernels is None else "compiled")
+                     backend="numpy" if kernels is None else "compiled", schedule=schedule)
 
 
-def _python_loop(blocks, bus, n, steps, h, metrics, names, pacer, progress, observe):
-    """The numpy loop of :func:`simulate`: returns the steps taken and the histories of ``names``."""
+def _python_loop(blocks, schedule, bus, n, steps, h, metrics, names, pacer, progress, observe):
+    """The numpy loop of :func:`simulate`: returns the steps taken and the histories of ``names``.
+
+    ``bus`` holds the samples of step k; ``held`` the samples of step k-1 of the topics that hold a token
+    (at step 0 their publishers' outputs at rest), which their readers get instead.
+    """
     series = {t: np.empty((steps + 1, n)) for t in names}
-    wiring = [(b, b.INPUTS) for b in blocks.values()]
+    bus = dict(bus)
+    held = {e.topic: bus[e.topic] for e in schedule.tokens}
+
+    def sources(name):
+        delayed = set(schedule.delayed_inputs(name))
+        return blocks[name], [(t, held if t in delayed else bus) for t in blocks[name].INPUTS]
+
+    evaluations = [(*sources(name), outs) for name, outs in schedule.order]
+    stepping = [sources(name) for name in schedule.nodes]
     every = max(1, steps // 100)
     for k in range(steps + 1):
+        last = k == steps or getattr(pacer, "finished", False)  # duration reached, or the plant ended the run
+        for block, wires, outs in evaluations:
+            out = block.output({t: src[t] for t, src in wires}, h)
+            bus.update({t: as_batch(out[t], n) for t in outs})
         for t in names:
             series[t][k] = bus[t]
         metrics.update(bus)
         if observe is not None:
             observe(k, bus)
-        if k == steps or getattr(pacer, "finished", False):  # duration reached, or the plant ended the run
+        if last:
             steps = k
             series = {t: v[: k + 1] for t, v in series.items()}
             break
         new = {}
-        for block, inputs in wiring:
-            new.update(block.step({t: bus[t] for t in inputs}, h))
-        bus = {t: np.broadcast_to(v, (n,)) for t, v in new.items()}
+        for block, wires in stepping:
+            new.update(block.step({t: src[t] for t, src in wires}, h))
+        held.update({t: bus[t] for t in held})
+        bus.update({t: as_batch(v, n) for t, v in new.items()})
         if progress and (k + 1) % every == 0:
             progress(k + 1, steps)
     return steps, series

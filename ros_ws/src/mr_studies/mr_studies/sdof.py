@@ -190,4 +190,5 @@ def _discussion(result: dict, scenarios: dict[str, Scenario]) -> str:
         "ours (docs/damper_model.md) have their own off-state damping and force per ampere, so optimal I_max and "
         "the on/off trade-off differ; second from the excitation amplitude, which the thesis does not state "
         f"(ours: white-noise velocity RMS {v_rms} m/s before filtering; a non-linear damper's ranking depends on "
-        f"it); third from the exchange step ({h} Jacobi coupling adds one step of latency to every control path).")
+        f"it); third from the sampled control: at h = {h} the controller acts one step after its measurements (its "
+        "computation delay, compute_delay_steps: 1), while the dampers answer within the step (docs/schedule.md).")

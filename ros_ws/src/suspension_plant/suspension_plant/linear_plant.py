@@ -9,6 +9,11 @@ velocity the road publishes).  With the augmented state ``s = [x, z_r, v_r, F]``
 
 so one step is ``s_{k+1} = expm(M h) s_k`` and every output is a fixed linear map ``y = C s``.
 The transition matrix is computed once per parameter set (scipy.linalg.expm, batched).
+
+The accelerations (``FEEDTHROUGH``) are direct-feedthrough outputs (DESIGN 4): the acceleration
+at ``t_k`` is that of the state at ``t_k`` with the force and road of ``t_k``, ``y_k = C [x_k, u_k]``
+(:meth:`LinearPlant.output`), so it feels the damper force of the same instant; the other
+outputs are sampled, ``y_{k+1} = C s_{k+1}`` after the step.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ class LinearPlant(Block):
     """Base of the linear plants: subclasses give ``STATES`` and ``_matrices``."""
 
     INPUTS = PLANT_INPUTS
+    FEEDTHROUGH = ("plant/body_acceleration",)
     STATES: tuple[str, ...] = ()
 
     def _matrices(self, p: dict, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -37,13 +43,27 @@ class LinearPlant(Block):
         M, C = self._matrices(params, n)
         self._h = None
         self._M = M
-        self._C = C
+        rows = {name: i for i, name in enumerate(self.OUTPUTS)}
+        self._sampled = [t for t in self.OUTPUTS if t not in self.FEEDTHROUGH]
+        self._C = np.ascontiguousarray(C[:, [rows[t] for t in self._sampled]])
+        self._C_ft = np.ascontiguousarray(C[:, [rows[t] for t in self.FEEDTHROUGH]])
         self._s = np.zeros((n, M.shape[-1]))
-        return self._outputs()
+        self._s_now = np.zeros_like(self._s)  # scratch of :meth:`output`: the state with the inputs of t_k
+        return {**self._outputs(), **self.output({t: np.zeros(n) for t in PLANT_INPUTS}, 0.0)}
 
     def _outputs(self) -> dict:
         y = np.einsum("...ij,...j->...i", self._C, self._s)
-        return {name: y[:, i].copy() for i, name in enumerate(self.OUTPUTS)}
+        return {name: y[:, i].copy() for i, name in enumerate(self._sampled)}
+
+    def output(self, inputs, h) -> dict:
+        """The accelerations at ``t_k``: ``C_ft [x_k, z_r,k, v_r,k, F_k]`` with the inputs of ``t_k``."""
+        ns = len(self.STATES)
+        s = self._s_now
+        s[:, :ns] = self._s[:, :ns]
+        for j, name in enumerate(PLANT_INPUTS):
+            s[:, ns + j] = inputs[name]
+        y = np.einsum("...ij,...j->...i", self._C_ft, s)
+        return {name: y[:, i].copy() for i, name in enumerate(self.FEEDTHROUGH)}
 
     def transition(self, h: float) -> np.ndarray:
         """The exact one-step transition ``expm(M h)`` (cached for the last ``h``)."""
@@ -63,8 +83,13 @@ class LinearPlant(Block):
     def kernel(self, h: float) -> kernels.Kernel:
         """The compiled step (:func:`_step_kernel`): ``s_{k+1} = expm(M h) s_k``, ``y = C s``."""
         self._s = np.ascontiguousarray(self._s)
-        return kernels.Kernel(_step_kernel, (self._s, np.ascontiguousarray(self.transition(h)),
-                                             np.ascontiguousarray(self._C), np.empty(self._s.shape[1])))
+        return kernels.Kernel(_step_kernel, (self._s, np.ascontiguousarray(self.transition(h)), self._C,
+                                             np.empty(self._s.shape[1])))
+
+    def output_kernel(self, h: float) -> kernels.Kernel:
+        """The compiled output (:func:`_output_kernel`), on the state array :meth:`kernel` advances."""
+        self._s = np.ascontiguousarray(self._s)
+        return kernels.Kernel(_output_kernel, (self._s, self._C_ft))
 
     @property
     def state(self) -> dict:
@@ -106,5 +131,25 @@ def _step_kernel(state, inputs, outputs, h):
             acc = 0.0
             for q in range(na):
                 acc += c[i, r, q] * s[i, q]
+            out[i] = acc
+            r += 1
+
+
+@kernels.kernel
+def _output_kernel(state, inputs, outputs, h):
+    """:meth:`LinearPlant.output` per batch element: ``y = C_ft [x_k, u_k]`` (compiled by numba)."""
+    s, c = state
+    na = s.shape[1]
+    ns = na - len(inputs)
+    for i in range(s.shape[0]):
+        r = 0
+        for out in outputs:
+            acc = 0.0
+            for q in range(ns):
+                acc += c[i, r, q] * s[i, q]
+            j = ns
+            for x in inputs:
+                acc += c[i, r, j] * x[i]
+                j += 1
             out[i] = acc
             r += 1

@@ -26,6 +26,12 @@ class MassIsolator(LinearPlant):
     NAME = "mass_isolator"
     STATES = ("x_m", "v_m")
     OUTPUTS = SDOF_OUTPUTS
+    #: Everything relative to the base is that of the base at t_k (DESIGN 4): the damper sees the base
+    #: velocity of the same instant, the acceleration the damper force too.
+    FEEDTHROUGH = ("plant/wheel_velocity", "damper/displacement", "damper/velocity", "plant/body_acceleration",
+                   "plant/suspension_travel")
+    DEPENDS = {**{t: ("road/displacement", "road/velocity") for t in FEEDTHROUGH},
+               "plant/body_acceleration": ("road/displacement", "damper/force")}
     PARAMS = (
         ParamSpec("M", 115.0, "isolated mass (Sec. 5.5.1)", unit="kg", lo=1e-3, hi=1e5),
         ParamSpec("K_iso", 113500.0, "isolator spring stiffness (Sec. 5.5.1)", unit="N/m", lo=1.0, hi=1e9),

@@ -8,8 +8,8 @@ States (from static equilibrium, heave up positive): body x_c, v_c and wheel x_w
 F is the damper force (> 0 resists extension x_c - x_w).  The suspension has no damping of its
 own: all of it comes from the damper node (ideal viscous C_p for the passive benchmark).
 
-Outputs: body/wheel velocities, damper extension and rate, body acceleration (with the force
-held over the step ending at t_k+1), suspension working space x_c - x_w and the dynamic tyre
+Outputs: body/wheel velocities, damper extension and rate, body acceleration (direct-feedthrough:
+at t_k with the damper force of t_k), suspension working space x_c - x_w and the dynamic tyre
 contact force K_w (z_r - x_w) + C_w (z_r' - x_w') (compression positive).
 """
 
@@ -29,6 +29,9 @@ class QuarterCar(LinearPlant):
 
     NAME = "quarter_car"
     STATES = ("x_c", "v_c", "x_w", "v_w")
+    #: At t_k (DESIGN 4): the body acceleration with the damper force of t_k, the tyre force with the road of t_k.
+    FEEDTHROUGH = ("plant/body_acceleration", "plant/tyre_force")
+    DEPENDS = {"plant/body_acceleration": ("damper/force",), "plant/tyre_force": ("road/displacement", "road/velocity")}
     OUTPUTS = (
         "plant/body_velocity",
         "plant/wheel_velocity",

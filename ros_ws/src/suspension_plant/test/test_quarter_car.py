@@ -26,17 +26,17 @@ def test_exact_step_matches_ode_with_held_force():
     h = 1e-3
     for _ in range(50):
         F, z0, v = rng.normal(0, 500), rng.normal(0, 0.01), rng.normal(0, 0.1)
-        out = plant.step({"road/displacement": np.array([z0]), "road/velocity": np.array([v]),
-                          "damper/force": np.array([F])}, h)
+        u = {"road/displacement": np.array([z0]), "road/velocity": np.array([v]), "damper/force": np.array([F])}
+        now = plant.output(u, h)  # direct-feedthrough: the acceleration at t_k with the force of t_k
+        assert now["plant/body_acceleration"][0] == pytest.approx(rhs(0.0, x, F, z0, v)[1], rel=1e-7, abs=1e-9)
+        assert now["plant/tyre_force"][0] == pytest.approx(P["K_w"] * (z0 - x[2]) + P["C_w"] * (v - x[3]),
+                                                           rel=1e-6, abs=1e-6)
+        out = plant.step(u, h)
         x = solve_ivp(rhs, (0, h), x, args=(F, z0, v), rtol=1e-12, atol=1e-15, method="DOP853").y[:, -1]
         np.testing.assert_allclose([v[0] for v in plant.state.values()], x, rtol=1e-7, atol=1e-12)
         assert out["plant/body_velocity"][0] == pytest.approx(x[1], rel=1e-7, abs=1e-12)
         assert out["damper/velocity"][0] == pytest.approx(x[1] - x[3], rel=1e-7, abs=1e-12)
         assert out["plant/suspension_travel"][0] == pytest.approx(x[0] - x[2], rel=1e-7, abs=1e-12)
-        zr = z0 + v * h
-        assert out["plant/tyre_force"][0] == pytest.approx(P["K_w"] * (zr - x[2]) + P["C_w"] * (v - x[3]),
-                                                           rel=1e-6, abs=1e-6)
-        assert out["plant/body_acceleration"][0] == pytest.approx(rhs(h, x, F, z0, v)[1], rel=1e-7, abs=1e-9)
 
 
 def test_natural_frequencies_of_table_5_2():
@@ -67,8 +67,8 @@ def test_batch_matches_single():
         s.reset({"M_c": m})
     u = {"road/displacement": np.array([0.01]), "road/velocity": np.array([0.2]), "damper/force": np.array([50.0])}
     for _ in range(10):
-        ob = batch.step(u, 1e-3)
-        os_ = [s.step(u, 1e-3) for s in singles]
+        ob = batch.exchange(u, 1e-3)
+        os_ = [s.exchange(u, 1e-3) for s in singles]
     np.testing.assert_allclose(ob["plant/body_acceleration"], [o["plant/body_acceleration"][0] for o in os_],
                                rtol=1e-13)
 
