@@ -502,14 +502,15 @@ class BlockNode(Node):
         pacer lets the in-process elements answer each group (e.g. the damper the plant's kinematics) before
         the next, and steps with their answers.  Returns the inputs to step with."""
         filtered = self.filter_inputs(dict(values)) if values else {}
+        out = None
         for outs, _ in self._groups:
-            out = self.output_block(filtered)
+            out = self.output_block(filtered) if out is None else out
             if out is None:
                 break
             self._publish({t: out[t] for t in outs}, time.time_ns(), self.k)
-            if self.ROLE is Role.PACER:
+            if self.ROLE is Role.PACER:  # the answers change the held inputs: the next group is computed anew
                 self.bus.drain()
-                filtered = self.filter_inputs(dict(self.held))
+                filtered, out = self.filter_inputs(dict(self.held)), None
         return filtered
 
     def _publish(self, out: dict, now_ns: int, k: int, clock: bool = False) -> None:
@@ -735,10 +736,13 @@ def _parse_peer(text: str) -> tuple[str, int]:
 def _parse_token(text: str) -> tuple[str, float]:
     topic, _, value = text.partition("=")
     try:
-        return topic.strip().lstrip("/"), float(value)
+        number = float(value)
     except ValueError:
+        number = math.nan
+    if not math.isfinite(number):
         raise ParameterError(f"parameter 'lockstep.tokens': {text!r} is invalid; allowed: 'topic=value' with a "
-                             "finite number") from None
+                             "finite number")
+    return topic.strip().lstrip("/"), number
 
 
 def _groups(block_cls: type[Block], feedthrough: tuple[str, ...]) -> list[tuple[tuple[str, ...], tuple[str, ...]]]:

@@ -52,7 +52,7 @@ class Edge:
 
 @dataclass(frozen=True)
 class Schedule:
-    """Which outputs feed through, where the tokens sit, and the order within a step.
+    """Where the tokens sit and the order within a step.
 
     ``order`` is the sequence of evaluations of one step: ``(node, outputs)``, the feedthrough outputs
     of ``node`` that are computed at that point (a block may be evaluated twice, e.g. the plant: its
@@ -62,7 +62,6 @@ class Schedule:
 
     order: tuple[tuple[str, tuple[str, ...]], ...]
     nodes: tuple[str, ...]  # every node, in the graph's order
-    feedthrough: Mapping[str, tuple[str, ...]]  # node -> its direct-feedthrough outputs
     tokens: tuple[Edge, ...]  # feedthrough edges that hold a token (the reader gets the sample of step k-1)
     loops: tuple[tuple[Edge, ...], ...]  # the algebraic loops that those tokens open, one per token
 
@@ -102,8 +101,8 @@ def derive(blocks: Mapping[str, tuple]) -> Schedule:
     feedback inputs)``.
 
     Tokens are placed only where a loop of feedthrough edges needs one, on the first of its edges (in
-    the graph's order) whose reader declares the input as feedback; the order is the graph's, moved only
-    as far as the remaining feedthrough edges require.
+    the graph's order) whose reader declares the input as feedback; the evaluations are ordered by
+    :func:`_evaluations`.
     """
     publisher = {t: name for name, (_, outs, _, _) in blocks.items() for t in outs}
     edges = [Edge(publisher[t], t, name) for name, (ins, _, _, _) in blocks.items() for t in ins
@@ -124,9 +123,7 @@ def derive(blocks: Mapping[str, tuple]) -> Schedule:
         tokens.append(opening[0])
         loops.append(tuple(loop))
     order = _evaluations(vertices, _arcs(blocks, [e for e in edges if e not in tokens]))
-    return Schedule(order=tuple(order), nodes=tuple(blocks),
-                    feedthrough={n: tuple(t for t in b[1] if t in b[2]) for n, b in blocks.items()},
-                    tokens=tuple(tokens), loops=tuple(loops))
+    return Schedule(order=tuple(order), nodes=tuple(blocks), tokens=tuple(tokens), loops=tuple(loops))
 
 
 def _arcs(blocks, edges: list[Edge]) -> dict[tuple[str, str], list[tuple[tuple[str, str], Edge]]]:
