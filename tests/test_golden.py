@@ -14,8 +14,8 @@ from mrs_testing import golden_util
 #: Past every suspension scenario's analysis skip (2 s), so RMS and peak are both measured; the drop test
 #: (a stiff numpy loop) only to the first stroke.
 DURATION_S = {"landing_i23_mr": "0.15"}
-#: ``fl_rig`` drives the damper alone for ``mrs tune-fl``; ``mrs sim`` has no metric for it.
-NOT_ANALYSED = {"fl_rig"}
+#: ``fl_rig`` and ``fl_rig_carrera`` drive the damper alone (``mrs tune-fl``); ``mrs sim`` has no metric for them.
+NOT_ANALYSED = {"fl_rig", "fl_rig_carrera"}
 
 
 @pytest.mark.timeout(300)

@@ -45,8 +45,9 @@ def test_every_mr_damper_scenario_takes_the_bridge_with_one_line(tmp_path):
     assert len(swapped) >= 8
 
 
-def test_hils_scenarios_are_their_damper_node_twin_but_for_the_damper_lines():
-    model, sim, udp = (scenario_doc(n) for n in ("hils_sdof_model", "hils_sdof_sim", "hils_sdof_udp"))
+@pytest.mark.parametrize("family", ["hils_sdof", "hils_quarter_car"])
+def test_hils_scenarios_are_their_damper_node_twin_but_for_the_damper_lines(family):
+    model, sim, udp = (scenario_doc(f"{family}_{n}") for n in ("model", "sim", "udp"))
 
     def strip(doc):
         doc = copy.deepcopy(doc)
@@ -84,8 +85,22 @@ def test_swapped_graph_runs_and_equals_the_engine(domain, tmp_path):
 @needs_install
 @pytest.mark.graph
 @pytest.mark.timeout(300)
-def test_udp_graph_equals_in_process_sim_backend_within_noise(domain, tmp_path):
-    doc = scenario_doc("hils_sdof_udp")
+def test_quarter_car_hils_sim_runs_as_a_graph_and_equals_the_engine(domain, tmp_path):
+    """The Sec. 6.4 HILS simulation (bridge, simulated rig, Carrera specimen) as a ROS graph."""
+    args = ["--duration", "3", "--no-plots"]  # metrics skip the first 2 s
+    graph = mrs_json(["run", "hils_quarter_car_sim", *args, "--bag", str(tmp_path / "run")], domain)
+    engine = mrs_json(["sim", "hils_quarter_car_sim", *args, "--bag", str(tmp_path / "sim")], domain)
+    print("bridge graph:", graph["metrics"])
+    for key, value in engine["metrics"].items():
+        assert graph["metrics"][key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
+
+
+@needs_install
+@pytest.mark.graph
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("family", ["hils_sdof", "hils_quarter_car"])
+def test_udp_graph_equals_in_process_sim_backend_within_noise(domain, tmp_path, family):
+    doc = scenario_doc(f"{family}_udp")
     bridge, target = free_port(), free_port()
     doc["damper"]["ros__parameters"].update({"udp.bind": f"127.0.0.1:{bridge}", "udp.peer": f"127.0.0.1:{target}",
                                              "rig.noise_n": 20.0})
@@ -94,7 +109,7 @@ def test_udp_graph_equals_in_process_sim_backend_within_noise(domain, tmp_path):
     args = ["--duration", "4", "--no-plots"]  # metrics skip the first 2 s
     udp = mrs_json(["run", str(path), *args, "--bag", str(tmp_path / "udp")], domain)
     sim = mrs_json(["sim", str(path), *args, "--bag", str(tmp_path / "sim")], domain)  # engine: the sim backend
-    quiet = mrs_json(["sim", "hils_sdof_sim", *args, "--bag", str(tmp_path / "quiet")], domain)
+    quiet = mrs_json(["sim", f"{family}_sim", *args, "--bag", str(tmp_path / "quiet")], domain)
     print("udp graph:", udp["metrics"], "\nsim backend:", sim["metrics"], "\nno load-cell noise:", quiet["metrics"])
     for key, value in sim["metrics"].items():  # same seeded load-cell noise: equal to round-off
         assert udp["metrics"][key] == pytest.approx(value, rel=1e-9, abs=1e-12), key

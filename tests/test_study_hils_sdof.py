@@ -4,11 +4,17 @@
 from __future__ import annotations
 
 import json
+import math
 import pathlib
 
+import numpy as np
 import pytest
 
+from mr_bringup.scenario import load_scenario
+from mr_damper_model.dynamic_damper import MRDamper
+from mr_damper_model.sine_response import sine_response
 from mr_studies import hils_sdof
+from mr_studies.common import param
 from mrs_testing import golden_util
 from mrs_testing.graph_util import mrs_json, needs_install
 
@@ -34,6 +40,28 @@ def test_json_shape_and_files(study):
     report = pathlib.Path(study["report"]).read_text()
     assert "Against the thesis" in report and "17.5 %" in report
     json.loads((pathlib.Path(study["report"]).parent / "hils_sdof.json").read_text())
+
+
+def test_ch6_isolator_zero_field_damping_ratio_is_0_2():
+    """Sec. 6.3: zeta = 0.2 at zero field: C_eq = E / (pi omega A^2) of a 0 A sine at 5 Hz, 5 mm."""
+    for name in hils_sdof.SIMULATIONS.values():
+        sc = load_scenario(name)
+        damper = {s.name: param(sc, "damper", s.name) for s in MRDamper.PARAMS}
+        r = sine_response(0.0, 5.0, 5.0, damper, cycles=3)
+        c_eq = damper["force_scale"] * np.trapezoid(r["F"], r["x"]) / (math.pi * 2.0 * math.pi * 5.0 * 0.005 ** 2)
+        zeta = c_eq / (2.0 * math.sqrt(param(sc, "plant", "K_iso") * param(sc, "plant", "M")))
+        print(name, f"zeta = {zeta:.3f}")
+        assert zeta == pytest.approx(0.2, abs=0.01)
+
+
+@pytest.mark.timeout(600)
+def test_optima_on_an_edge_are_named_in_the_report(study):
+    report = pathlib.Path(study["report"]).read_text()
+    edges = study["conclusions"]["optimum_on_edge"]
+    for sim, row in edges.items():
+        for s, edge in row.items():
+            named = f"{hils_sdof.LABELS[s]} ({sim}: {edge} edge" in report
+            assert named == bool(edge), (sim, s, edge)
 
 
 @pytest.mark.timeout(600)

@@ -23,6 +23,7 @@ setup(
             'quarter-car = mr_studies.quarter_car',
             'landing = mr_studies.landing',
             'hils-sdof = mr_studies.hils_sdof',
+            'hils-quarter-car = mr_studies.hils_quarter_car',
         ],
         'mrs.tools': ['tune-fl = mr_studies.tune_fl'],
     },

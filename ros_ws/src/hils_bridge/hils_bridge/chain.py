@@ -28,7 +28,8 @@ from hils_bridge.calibration import load_calibration
 from hils_bridge.protocol import describe
 from hils_bridge.servo_rig import RIG_PARAMS, SPECIMEN_INPUTS
 from mr_core.block import Block, ParamSpec, as_batch, clip
-from mr_damper_model.dynamic_damper import MRDamper
+from mr_damper_model.carrera_damper import CarreraDamper
+from mr_damper_model.dynamic_damper import FORCE_SCALE, MRDamper
 from mr_damper_model.viscous_damper import ViscousDamper
 
 LIMIT_PARAMS = (
@@ -46,6 +47,12 @@ LIMIT_PARAMS = (
               batchable=False),
 )
 CLAMPS = ("displacement", "velocity", "current", "current_rate", "force")
+
+
+def specimen_params(specimen: type[Block], params: dict) -> dict:
+    """The specimen's own parameters among the bridge's: the rig's specimen delivers its real force, the bridge
+    applies ``force_scale`` to the measured one (the specimen never scales)."""
+    return {k: v for k, v in params.items() if k in {s.name for s in specimen.PARAMS} and k != FORCE_SCALE.name}
 
 
 class HilsBridge(Block):
@@ -70,7 +77,7 @@ class HilsBridge(Block):
     def _reset(self, params, n):
         self.cal = load_calibration(params["calibration_file"])
         if not self.attached:
-            specimen = {k: v for k, v in params.items() if k in {s.name for s in self.SPECIMEN.PARAMS}}
+            specimen = specimen_params(self.SPECIMEN, params)
             rig = {k: v for k, v in params.items() if k.startswith("rig.")}
             self.backend = SimBackend(self.cal, rig, self.SPECIMEN(), specimen, n)
         self.backend.start()
@@ -123,7 +130,7 @@ class HilsBridge(Block):
             self.status = m["status"]
             self.status_seen |= m["status"]
         cap = p["limits.force_n"]
-        return {"damper/force": self._clamp("force", self.measured["force"], -cap, cap)}
+        return {"damper/force": self._clamp("force", self.measured["force"] * p["force_scale"], -cap, cap)}
 
     def _clamp(self, name: str, value, lo, hi) -> np.ndarray:
         value = as_batch(value, self.n)
@@ -141,4 +148,12 @@ class HilsBridgeViscous(HilsBridge):
 
     NAME = "hils_bridge_viscous"
     SPECIMEN = ViscousDamper
-    PARAMS = LIMIT_PARAMS + RIG_PARAMS + ViscousDamper.PARAMS
+    PARAMS = LIMIT_PARAMS + RIG_PARAMS + ViscousDamper.PARAMS + (FORCE_SCALE,)
+
+
+class HilsBridgeCarrera(HilsBridge):
+    """The bridge with the Carrera Magneshock (Sec. 6.4) as the simulated rig's specimen."""
+
+    NAME = "hils_bridge_carrera"
+    SPECIMEN = CarreraDamper
+    PARAMS = LIMIT_PARAMS + RIG_PARAMS + CarreraDamper.PARAMS

@@ -15,12 +15,13 @@ Registry convention (the same in every package's ``models.py``; :mod:`mr_bringup
   node, not of its block); kinds without any are omitted.
 """
 
-from hils_bridge.chain import HilsBridge, HilsBridgeViscous
+from hils_bridge.chain import HilsBridge, HilsBridgeCarrera, HilsBridgeViscous
 from mr_core.block import Block, ParamSpec
 from mr_core.watchdog import WATCHDOG_PARAMS
 
 #: The damper section's ``model`` (the specimen the simulated rig carries) -> bridge block.
-MODELS: dict[str, dict[str, type[Block]]] = {"damper": {"mr_dynamic": HilsBridge, "viscous": HilsBridgeViscous}}
+MODELS: dict[str, dict[str, type[Block]]] = {"damper": {"mr_dynamic": HilsBridge, "mr_carrera": HilsBridgeCarrera,
+                                                      "viscous": HilsBridgeViscous}}
 
 #: The bridge's node-level parameters: the damper node's watchdog plus the I/O backend and lifecycle start-up.
 _BRIDGE_NODE_PARAMS = WATCHDOG_PARAMS + (

@@ -31,6 +31,7 @@ import yaml
 from hils_bridge import models, protocol
 from hils_bridge.backends import BackendError, parse_address
 from hils_bridge.calibration import CalibrationError, load_calibration
+from hils_bridge.chain import specimen_params
 from hils_bridge.link import PeerLink
 from hils_bridge.protocol import DemandFlag, Status
 from hils_bridge.servo_rig import RigStation
@@ -139,7 +140,7 @@ def build(argv=None) -> tuple[RigServer, dict]:
     key = protocol.load_key(node["udp.key_file"]) if node["udp.key_file"] else None
     bind = parse_address(args.bind or node["udp.peer"], "--bind")
     peer = parse_address(args.peer or node["udp.bind"], "--peer")
-    specimen = {k: v for k, v in params.items() if k in {s.name for s in block_cls.SPECIMEN.PARAMS}}
+    specimen = specimen_params(block_cls.SPECIMEN, params)
     rig = {k: v for k, v in params.items() if k.startswith("rig.")}
     station = RigStation(load_calibration(params["calibration_file"]), rig, block_cls.SPECIMEN())
     server = RigServer(station, specimen, bind, peer, h, key, mode == "realtime", args.stale_s)

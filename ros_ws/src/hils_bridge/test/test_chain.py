@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from hils_bridge.calibration import default_file
-from hils_bridge.chain import CLAMPS, HilsBridge, HilsBridgeViscous
+from hils_bridge.chain import CLAMPS, HilsBridge, HilsBridgeCarrera, HilsBridgeViscous
 from hils_bridge.models import MODELS
 from hils_bridge.protocol import Status
 from hils_bridge.servo_rig import effective_delay
@@ -296,7 +296,8 @@ def test_reset_output_and_batch_shape():
     f = step(block, 0.001, 1.0)
     assert f.shape == (3,) and np.all(np.isfinite(f))
     assert set(block.OUTPUTS) == {"damper/force"}
-    assert MODELS == {"damper": {"mr_dynamic": HilsBridge, "viscous": HilsBridgeViscous}}
+    assert MODELS == {"damper": {"mr_dynamic": HilsBridge, "mr_carrera": HilsBridgeCarrera,
+                                 "viscous": HilsBridgeViscous}}
 
 
 def test_two_identical_runs_are_bitwise_equal():
@@ -345,3 +346,15 @@ def test_viscous_bridge_measures_c_p_times_actual_velocity():
     err = np.abs(forces[200:] - model[200:]).max()
     assert err < 0.02 * c_p * amplitude * omega, f"force off by {err / (c_p * amplitude * omega):.2%}"
     assert block.status_seen[0] == 0
+
+
+def test_force_scale_applies_to_the_measured_force_not_the_specimen():
+    """Sec. 6.4: the bridge scales the load-cell force it passes on; the rig's specimen delivers its real force."""
+    plain, _, _ = make()
+    scaled, _, _ = make({"force_scale": 0.36})
+    for k in range(200):
+        x = 4e-3 * np.sin(2 * np.pi * 4 * k * H)
+        f_plain, f_scaled = step(plain, x, 1.0), step(scaled, x, 1.0)
+    np.testing.assert_array_equal(scaled.measured["force"], plain.measured["force"])
+    np.testing.assert_allclose(f_scaled, 0.36 * f_plain, rtol=1e-12)
+    assert abs(f_plain[0]) > 10.0

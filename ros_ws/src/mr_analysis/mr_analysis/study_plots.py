@@ -4,7 +4,8 @@
   strategy, chosen operating points marked (thesis Figs. 5-9 and 5-14);
 * bar charts of the % improvement of each strategy over passive, per indicator and input
   (thesis Figs. 5-10 and 5-15);
-* transmissibility curves (thesis Fig. 5-8) and PSD overlays (thesis Fig. 5-13).
+* transmissibility curves (thesis Fig. 5-8) and PSD overlays (thesis Fig. 5-13);
+* force tracking time histories, the instants that need energy input shaded (thesis Figs. 6-16, 6-17).
 
 Like :mod:`mr_analysis.plots`, figures are :class:`matplotlib.figure.Figure` objects saved through
 an Agg canvas at 110 dpi: no pyplot, so no global figure state is left behind.
@@ -72,8 +73,8 @@ def conflict_diagrams(panels: Sequence[ConflictPanel], path: pathlib.Path, ncols
 
 
 def improvement_bars(table: Mapping[str, Mapping[str, Mapping[str, float]]], path: pathlib.Path,
-                     title: str) -> pathlib.Path:
-    """% improvement over passive (thesis Figs. 5-10 and 5-15): one panel per input.
+                     title: str, ylabel: str = IMPROVEMENT_LABEL) -> pathlib.Path:
+    """% improvement over a reference, passive by default (thesis Figs. 5-10, 5-15, 6-20): one panel per input.
 
     ``table`` = input label -> {strategy -> {indicator label -> pct}}, pct as from
     :func:`mr_analysis.metrics.improvement_pct` (> 0: lower RMS, i.e. better, than passive).
@@ -98,7 +99,7 @@ def improvement_bars(table: Mapping[str, Mapping[str, Mapping[str, float]]], pat
         ax.set_title(input_label)
         ax.grid(axis="y", alpha=0.3)
         ax.margins(y=0.12)
-    axes[0].set_ylabel(IMPROVEMENT_LABEL)
+    axes[0].set_ylabel(ylabel)
     axes[0].legend(fontsize=8)
     return _save(fig, path)
 
@@ -129,6 +130,26 @@ def psd_overlay(panels: Mapping[str, Mapping[str, tuple]], path: pathlib.Path, y
     ``"PSD of tyre force [kN$^2$/Hz]"``.
     """
     fig, _ = _frequency_axes(panels, ylabel, title, f_range, "linear")
+    return _save(fig, path)
+
+
+def force_tracking(panels: Mapping[str, tuple], path: pathlib.Path, title: str | None = None) -> pathlib.Path:
+    """Set-point and actual damper force against time (thesis Figs. 6-16, 6-17), one panel per entry.
+
+    ``panels`` = panel title -> ``(t [s], F_d [N], F [N], needs_energy)``, ``needs_energy`` a boolean
+    array (e.g. ``F_d v < 0``: the demand is not dissipative); its instants are shaded.
+    """
+    fig, axes = _figure(len(panels), 1, title, panel=(10.0, 3.6))
+    for ax, (panel_title, (t, demand, force, needs_energy)) in zip(axes, panels.items()):
+        t, demand, force = (np.asarray(v, dtype=float) for v in (t, demand, force))
+        ax.plot(t, demand, lw=1.0, color="k", label="set point $F_d$")
+        ax.plot(t, force, lw=1.0, color="C3", label="damper force $F$")
+        ax.fill_between(t, 0, 1, where=np.asarray(needs_energy, dtype=bool), transform=ax.get_xaxis_transform(),
+                        color="C0", alpha=0.15, lw=0, label="energy input required")
+        ax.set(xlabel="time [s]", ylabel="force [N]", title=panel_title)
+        ax.set_xlim(t[0], t[-1])
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
     return _save(fig, path)
 
 

@@ -227,7 +227,7 @@ def cmd_bag_repair(args) -> dict:
 
 
 def cmd_tune_fl(args) -> dict:
-    return plugin(TOOL_GROUP, "tune-fl").tune(args.scenario, duration=args.duration)
+    return plugin(TOOL_GROUP, "tune-fl").tune(args.scenario, duration=args.duration, damper=args.damper)
 
 
 def cmd_list(args) -> dict:
@@ -297,13 +297,16 @@ def build_parser() -> argparse.ArgumentParser:
     sp = verb("study", cmd_study, "a thesis study end to end on the offline engine (vectorised sweeps), "
               "with JSON, PNG figures and report.md")
     sp.add_argument("name", choices=tuple(sorted(plugins(STUDY_GROUP))),
-                    help="sdof (Sec. 5.5), quarter-car (5.6), landing (3.6), hils-sdof (6.3)")
+                    help="sdof (Sec. 5.5), quarter-car (5.6), landing (3.6), hils-sdof (6.3), hils-quarter-car (6.4)")
     sp.add_argument("--out", help="output directory (default runs/study-NAME)")
     sp.add_argument("--duration", type=float, help="override every run's duration [s] (default: scenarios')")
 
     sp = verb("tune-fl", cmd_tune_fl, "find the force generator gains G, B for the damper model by minimising "
               "the tracking error of F_d = D v under broadband excitation (Sec. 5.3)")
-    sp.add_argument("--scenario", default="fl_rig", help="rig scenario (default fl_rig)")
+    sp.add_argument("--damper", default="rd1005", choices=("rd1005", "carrera"),
+                    help="rd1005 (Ch. 5 set, thesis G = 0.0015, B = 0.6) or carrera (Sec. 6.4 set, force x 0.36, "
+                         "Fig. 6-12 sine, thesis G = 0.001, B = 0.8); default rd1005")
+    sp.add_argument("--scenario", help="rig scenario (default: the damper's, fl_rig or fl_rig_carrera)")
     sp.add_argument("--duration", type=float, help="override the rig run's duration [s]")
 
     sp = verb("valve-size", cmd_valve_size, "size the flow-mode MR valve of a landing gear (Sec. 3.5, Tables 3-3, "

@@ -87,6 +87,11 @@ from mr_core.block import Block, ParameterError, ParamSpec, column
 
 _MODEL = "thesis Sec. 5.2, Fig. 5-1(b)"
 
+#: The scale on the force that the plant and the controller see: the thesis scales its Carrera damper's force by
+#: 0.36 for the Sec. 6.4 quarter car (in HILS, the measured load-cell force; the bridge applies it there).
+FORCE_SCALE = ParamSpec("force_scale", 1.0, "scale on the force the plant and the controller see (thesis Sec. 6.4: "
+                        "0.36 on the Carrera damper); the damper's own state is unscaled", "", 0.0, 10.0)
+
 
 class MRDamper(Block):
     """Sims *et al.* dynamic MR damper (thesis Sec. 5.2, Fig. 5-1(b)); see the module docstring.
@@ -122,13 +127,14 @@ class MRDamper(Block):
                   "at least 2: with 1 the exchange with the plant diverges)", "", 1, 1000, kind="int",
                   batchable=False),
         ParamSpec("x0", 0.0, "initial piston displacement x2(t0) = x1(t0), at rest", "m", -1.0, 1.0),
+        FORCE_SCALE,
     )
 
     def _reset(self, params: dict, n: int) -> dict:
         if np.any(np.asarray(params["C_pre"]) < np.asarray(params["C_post"])):
             raise ParameterError(f"{self.NAME}: C_pre must be >= C_post (pre-yield slope above post-yield)")
         p = {name: column(params[name], n) for name in
-             ("k", "m_f", "C_pre", "C_post", "F_y0", "F_ysat", "I_sat", "tau", "I_max")}
+             ("k", "m_f", "C_pre", "C_post", "F_y0", "F_ysat", "I_sat", "tau", "I_max", "force_scale")}
         self._p, self._n_sub, self._h = p, params["n_sub"], None
         self._inv_isat = 1.0 / p["I_sat"]
         self._odd = (2.0 * np.arange(self._n_sub) + 1.0)[:, None]
@@ -155,7 +161,7 @@ class MRDamper(Block):
 
     def output(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
         """``F_k = k (x2 - x1)`` at ``t_k`` (N): the spring force, a state (module docstring, "Coupling")."""
-        return {"damper/force": self._force.copy()}
+        return {"damper/force": self._force * self._p["force_scale"]}
 
     def step(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
         """Advance ``[t, t + h]`` with x2 linear at velocity v and the current held (no sampled outputs).
@@ -186,7 +192,7 @@ class MRDamper(Block):
     def output_kernel(self, h: float) -> kernels.Kernel:
         """The compiled output (:func:`_output_kernel`), on the arrays :meth:`kernel` updates."""
         self.kernel(h)
-        return kernels.Kernel(_output_kernel, (self._force,))
+        return kernels.Kernel(_output_kernel, (self._force, self._p["force_scale"]))
 
     def kernel(self, h: float) -> kernels.Kernel:
         """The compiled step (:func:`_step_kernel`) over this damper's state and substep constants."""
@@ -249,8 +255,8 @@ def _step_kernel(state, inputs, outputs, h):
 
 @kernels.kernel
 def _output_kernel(state, inputs, outputs, h):
-    """:meth:`MRDamper.output` per batch element: the spring force (compiled by numba)."""
-    force = state[0]
+    """:meth:`MRDamper.output` per batch element: the spring force, scaled (compiled by numba)."""
+    force, scale = state
     out = outputs[0]
     for i in range(out.size):
-        out[i] = force[i]
+        out[i] = force[i] * scale[i]

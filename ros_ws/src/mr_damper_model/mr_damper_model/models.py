@@ -11,13 +11,15 @@ Registry convention (the same in every package's ``models.py``; :mod:`mr_bringup
 
 from mr_core.block import Block, ParamSpec
 from mr_core.watchdog import WATCHDOG_PARAMS
+from mr_damper_model.carrera_damper import CarreraDamper
 from mr_damper_model.dynamic_damper import MRDamper
 from mr_damper_model.ideal_actuator import IdealActuator
 from mr_damper_model.oleo_strut import OleoStrut
 from mr_damper_model.viscous_damper import ViscousDamper
 
 MODELS: dict[str, dict[str, type[Block]]] = {
-    "damper": {"mr_dynamic": MRDamper, "viscous": ViscousDamper, "ideal_actuator": IdealActuator},
+    "damper": {"mr_dynamic": MRDamper, "mr_carrera": CarreraDamper, "viscous": ViscousDamper,
+               "ideal_actuator": IdealActuator},
     "strut": {"oleo_strut": OleoStrut},
 }
 

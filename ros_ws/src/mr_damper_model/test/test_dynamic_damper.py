@@ -209,3 +209,17 @@ def test_changing_the_step_length_keeps_the_state():
     err = np.sqrt(np.mean((mixed[100:] - fine[200:]) ** 2)) / np.sqrt(np.mean(fine ** 2))
     print(f"h 1 ms -> 0.5 ms mid-run: RMS difference {err:.2e}")
     assert err < 0.01
+
+
+def test_force_scale_scales_what_the_graph_sees_not_the_damper():
+    """Sec. 6.4: force_scale (0.36 there) multiplies the output force; the damper's own state is unscaled."""
+    h, n = 1e-3, 400
+    t = np.arange(n) * h
+    x, v = 5e-3 * np.sin(2 * np.pi * 4 * t), 5e-3 * 2 * np.pi * 4 * np.cos(2 * np.pi * 4 * t)
+    plain, scaled = MRDamper(), MRDamper()
+    plain.reset({})
+    scaled.reset({"force_scale": 0.36})
+    f_plain = drive(plain, x, v, np.full(n, 1.0), h)
+    f_scaled = drive(scaled, x, v, np.full(n, 1.0), h)
+    np.testing.assert_allclose(f_scaled, 0.36 * f_plain, rtol=1e-12)
+    np.testing.assert_array_equal(scaled._force, plain._force)

@@ -1,7 +1,14 @@
-"""Shared machinery of the studies: gain sweeps as vectorised batches, operating points, tables."""
+"""Shared machinery of the studies: gain sweeps as vectorised batches, operating points, tables.
+
+Operating-point rules (:func:`edge_free_optimum`, :func:`least_within_widened`) take arrays of
+metrics over a sweep and return a :class:`Choice`: the index, the rule that picked it and whether
+it lies on the edge of the swept range (a pick on the edge is a bound of the sweep, not an
+optimum, and a report must say so).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,6 +101,108 @@ def _ticker(progress: Progress | None):
         progress.advance((k - last[0]) / steps)
         last[0] = k
     return tick
+
+
+@dataclass(frozen=True)
+class Choice:
+    """An operating point picked from a sweep by one of the rules below.
+
+    ``rule``: ``"minimum"`` (the least objective of the whole sweep), ``"within_limits"`` (the least
+    objective among the points within the constraint limits) or ``"within_widened_limits"`` (the
+    same after the limits were widened because no point met them), or a study's own (e.g.
+    ``"fixed"``: a reference the thesis gives); ``on_edge``: the index is the first or the last of
+    the sweep.
+    """
+
+    index: int
+    rule: str
+    on_edge: bool
+
+
+def on_edge(index: int, n: int) -> bool:
+    """Whether ``index`` is the first or the last of ``n`` swept values."""
+    return index in (0, n - 1)
+
+
+def least_within(objective, constraints: Sequence = (), limits: Sequence[float] = ()) -> int | None:
+    """Index of the least ``objective`` among the points whose every ``constraints[i]`` is <= ``limits[i]``.
+
+    None when no point meets all the limits; non-finite values never meet a limit or win.
+    """
+    objective = np.asarray(objective, dtype=float)
+    ok = np.isfinite(objective)
+    for values, limit in zip(constraints, limits, strict=True):
+        ok &= np.asarray(values, dtype=float) <= limit  # False for NaN
+    if not ok.any():
+        return None
+    return int(np.flatnonzero(ok)[np.argmin(objective[ok])])
+
+
+def edge_free_optimum(objective, constraint, limit: float) -> Choice:
+    """The least ``objective`` if it lies inside the sweep, else the least with ``constraint <= limit``.
+
+    Rule: an interior minimum is an optimum of the sweep (``"minimum"``).  A minimum on the first or
+    last value means the objective keeps falling beyond the swept range (e.g. an ideal skyhook
+    whose acceleration falls with its gain up to the sampled loop's stability limit), so the
+    sweep's bound would be picked; the choice is then made on the conflict diagram instead: the
+    least objective whose ``constraint`` (e.g. working space) stays within ``limit``
+    (``"within_limits"``).  If no point meets the limit, the minimum on the edge is kept.
+    """
+    objective = np.asarray(objective, dtype=float)
+    n = objective.size
+    best = least_within(objective)
+    if best is None:
+        raise ValueError("edge_free_optimum: no finite value of the objective")
+    if not on_edge(best, n):
+        return Choice(best, "minimum", False)
+    held = least_within(objective, [constraint], [limit])
+    if held is None:
+        return Choice(best, "minimum", True)
+    return Choice(held, "within_limits", on_edge(held, n))
+
+
+def least_within_widened(objective, constraints: Sequence, references: Sequence[float],
+                         tolerances: Sequence[float], step: float) -> tuple[Choice, tuple[float, ...]]:
+    """The least ``objective`` with ``constraints[i] <= (1 + tol_i) references[i]``, widening if need be.
+
+    Rule: ``tol_i = tolerances[i] + k step`` for the smallest ``k = 0, 1, ...`` at which some point
+    qualifies (``"within_limits"`` for k = 0, else ``"within_widened_limits"``); ``references`` > 0,
+    e.g. the passive system's values.  Returns the choice and the tolerances used.  Raises
+    ValueError if no point has a finite objective and constraints, or if none qualifies and
+    ``step`` is not positive.
+    """
+    objective = np.asarray(objective, dtype=float)
+    cons = [np.asarray(c, dtype=float) for c in constraints]
+    if not len(cons) == len(references) == len(tolerances):
+        raise ValueError("least_within_widened: one reference and one tolerance per constraint")
+    ratios = np.max([c / r for c, r in zip(cons, references)], axis=0)
+    finite = np.isfinite(ratios) & np.isfinite(objective)
+    if not finite.any():
+        raise ValueError("least_within_widened: no point with a finite objective and constraints")
+    worst = float(ratios[finite].max())
+    k = 0
+    while True:
+        tols = tuple(t + k * step for t in tolerances)
+        index = least_within(objective, cons, [(1.0 + t) * r for t, r in zip(tols, references)])
+        if index is not None:
+            return Choice(index, "within_limits" if k == 0 else "within_widened_limits",
+                          on_edge(index, objective.size)), tols
+        if step <= 0 or 1.0 + min(tols) > worst + step:  # a full step past the worst point: none will
+            raise ValueError(f"least_within_widened: no point within tolerances {tols}")
+        k += 1
+
+
+def edge_note(operating_points: dict[str, dict], labels: dict[str, str]) -> str:
+    """Report sentence naming each operating point (``{"on_edge": ..., "rule_text": ...}``) on its sweep's edge."""
+    edge = [f"{labels[s]} is on the edge of its sweep ({op['rule_text']})." for s, op in operating_points.items()
+            if op["on_edge"]]
+    return " ".join(edge) or "No operating point is on the edge of its sweep."
+
+
+def spread_stats(values) -> dict:
+    """Mean, sample standard deviation, min and max of ``values`` (e.g. one improvement over road records)."""
+    v = np.asarray(values, dtype=float)
+    return {"mean": float(v.mean()), "std": float(v.std(ddof=1)), "min": float(v.min()), "max": float(v.max())}
 
 
 def with_improvements(row: dict, reference: dict, pairs: dict[str, str]) -> dict:

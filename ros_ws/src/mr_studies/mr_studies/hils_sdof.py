@@ -34,7 +34,17 @@ from mr_analysis import study_plots
 from mr_analysis.transfer import transmissibility
 from mr_bringup.progress import Progress
 from mr_bringup.scenario import Scenario, load_scenario
-from mr_studies.common import Sweep, gain_text, grid_text, histories, markdown_table, param, run_sweep, same_or_each
+from mr_studies.common import (
+    Sweep,
+    gain_text,
+    grid_text,
+    histories,
+    markdown_table,
+    on_edge,
+    param,
+    run_sweep,
+    same_or_each,
+)
 
 DELAY_S = 0.006  # Sec. 6.3.2: the rig's effective delay (Fig. 6-5), the virtual sensor's delay
 SIMULATIONS = {"ideal": "hils_sdof_model", "hils": "hils_sdof_sim"}
@@ -93,16 +103,18 @@ def acc_at_ws(rows: list[dict], ws_mm: float) -> float:
 
 def conclusions(result: dict) -> dict:
     """The quantities behind the thesis' Sec. 6.3.3 conclusions, per simulation and strategy."""
-    out = {"optimum_gain": {}, "optimum_rms_acc": {}, "mean_rms_acc": {}, f"acc_at_ws_{WS_COMPARE_MM}mm": {},
-           "ranking_at_ws": {}, "hils_optimum_regret_pct": {}}
+    out = {"optimum_gain": {}, "optimum_on_edge": {}, "optimum_rms_acc": {}, "mean_rms_acc": {},
+           f"acc_at_ws_{WS_COMPARE_MM}mm": {}, "ranking_at_ws": {}, "hils_optimum_regret_pct": {}}
     for sim in SIMULATIONS:
         rows = result[sim]
         out["optimum_gain"][sim] = {s: optimum(r)["gain"] for s, r in rows.items()}
+        out["optimum_on_edge"][sim] = {s: _edge(r) for s, r in rows.items()}
         out["optimum_rms_acc"][sim] = {s: optimum(r)["rms_acc"] for s, r in rows.items()}
         out["mean_rms_acc"][sim] = {s: float(np.mean([p["rms_acc"] for p in r])) for s, r in rows.items()}
         at = {s: acc_at_ws(r, WS_COMPARE_MM) for s, r in rows.items()}
         out[f"acc_at_ws_{WS_COMPARE_MM}mm"][sim] = at
-        out["ranking_at_ws"][sim] = sorted(at, key=lambda s: at[s])
+        # the controllers whose conflict curve reaches that working space, best first
+        out["ranking_at_ws"][sim] = sorted((s for s in at if np.isfinite(at[s])), key=lambda s: at[s])
     for s, rows in result["ideal"].items():
         chosen = next(r for r in rows if r["gain"] == out["optimum_gain"]["hils"][s])
         out["hils_optimum_regret_pct"][s] = 100.0 * (chosen["rms_acc"] / optimum(rows)["rms_acc"] - 1.0)
@@ -110,6 +122,26 @@ def conclusions(result: dict) -> dict:
     out["hils_skyhook_vs_onoff_pct"] = 100.0 * (1.0 - at["linearised_skyhook"] / at["onoff_skyhook"])
     out["hils_skyhook_vs_linearised_pct"] = 100.0 * (1.0 - at["linearised_skyhook"] / at["linearised"])
     return out
+
+
+def _edge(rows: list[dict]) -> str:
+    """``"lower"`` or ``"upper"`` when the optimum of ``rows`` is the first or last gain of the sweep, else ``""``."""
+    gains = [r["gain"] for r in rows]
+    i = gains.index(optimum(rows)["gain"])
+    return ("lower" if i == 0 else "upper") if on_edge(i, len(gains)) else ""
+
+
+def _edge_note(c: dict) -> str:
+    """The report's sentence on optima at an edge of the swept gain range."""
+    edges = [f"{LABELS[s]} ({sim}: {edge} edge, {c['optimum_gain'][sim][s]:g})"
+             for sim, row in c["optimum_on_edge"].items() for s, edge in row.items() if edge]
+    if not edges:
+        return "No optimum lies on the edge of its swept range."
+    return ("Optima on the edge of the swept range (the thesis' Fig. 6-8 range): " + "; ".join(edges) + ". The least "
+            "RMS acceleration is there not a minimum but the end of a monotone trend: with the broadband 25 Hz input, "
+            "less damping keeps lowering the acceleration while the working space grows. Rule: the study's "
+            f"comparisons between controllers are made at equal working space ({WS_COMPARE_MM} mm, on the conflict "
+            "diagram, as the thesis does), which does not depend on the edge; the edge optima are reported, not used.")
 
 
 def _curves(rows: dict, sweeps=SWEEPS, suffix: str = "") -> dict:
@@ -186,6 +218,7 @@ def _report(out: pathlib.Path, result: dict, scenarios: dict[tuple[str, str], Sc
             "## Operating points", "",
             markdown_table(["strategy", "optimum gain (ideal)", "optimum gain (HILS)", "min RMS acc ideal [m/s^2]",
                             "min RMS acc HILS", f"RMS acc at {WS_COMPARE_MM} mm ideal", "HILS"], rows), "",
+            _edge_note(c), "",
             "## Against the thesis", "",
             "| thesis (Sec. 6.3.3) | ours |", "|---|---|",
             "| The key effect of the actuator dynamics is to degrade the RMS acceleration of the mass (Fig. 6-10). | "

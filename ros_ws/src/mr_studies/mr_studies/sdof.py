@@ -2,9 +2,13 @@
 
 Inputs ``lp10``, ``lp25`` and ``white100`` (Sec. 5.5.1).  Each strategy's gain is swept as one
 vectorised batch: the passive C_p, the MR linearised skyhook D_MR, the on/off skyhook I_max, the
-fully active D_IS and the ideal semi-active D_SAS.  Operating points are chosen on ``lp10`` by
-minimum RMS acceleration (the Table 5-1 method) and held for all inputs; improvements are
-against the optimised passive system (> 0: better).
+fully active D_IS and the ideal semi-active D_SAS.  Operating points are chosen on ``lp10`` and
+held for all inputs (:func:`choose_operating_points`): minimum RMS acceleration (the Table 5-1
+method) where that minimum lies inside the sweep; where the acceleration keeps falling to the
+sweep's edge (the fully active skyhook, whose acceleration falls with D_IS up to the sampled
+loop's stability limit), the least RMS acceleration within the working-space budget
+``WS_BUDGET`` relative to the passive operating point.  Improvements are against the optimised
+passive system (> 0: better).
 """
 
 from __future__ import annotations
@@ -19,11 +23,16 @@ from mr_analysis.transfer import transmissibility
 from mr_bringup.progress import Progress
 from mr_bringup.scenario import Scenario, load_scenario
 from mr_studies.common import (
+    Choice,
     Sweep,
+    edge_free_optimum,
+    edge_note,
     gain_text,
     grid_text,
     histories,
+    least_within,
     markdown_table,
+    on_edge,
     param,
     pick,
     run_sweep,
@@ -56,6 +65,42 @@ THESIS = {"operating_points": {"passive": "C_p = 3 kNs/m", "linearised_skyhook":
           "lp10_acc_improvement_pct": {"linearised_skyhook": 25, "onoff_skyhook": 15, "fully_active_skyhook": 64,
                                        "ideal_semiactive_skyhook": 36},
           "lp10_ws_improvement_pct": {"fully_active_skyhook": -58, "ideal_semiactive_skyhook": -18}}
+#: RMS working space a strategy may use, over the passive operating point's, where its RMS acceleration
+#: has no minimum inside the sweep: the thesis' fully active point costs 58 % working space (Fig. 5-10(a)),
+#: so ours is compared with the thesis' 64 % at the thesis' working-space cost.
+WS_BUDGET = 1.0 - THESIS["lp10_ws_improvement_pct"]["fully_active_skyhook"] / 100.0
+
+
+def choose_operating_points(metrics: dict[str, dict]) -> dict[str, Choice]:
+    """Operating point of each strategy from its sweep's ``metrics`` on the selection input.
+
+    Rule: passive at its minimum RMS acceleration (Table 5-1); every other strategy by
+    :func:`mr_studies.common.edge_free_optimum`: its minimum RMS acceleration if that lies inside
+    the sweep, else its least RMS acceleration with RMS working space <= ``WS_BUDGET`` times the
+    passive operating point's.
+    """
+    acc = metrics["passive"]["rms_body_acc"]
+    best = least_within(acc)
+    choices = {"passive": Choice(best, "minimum", on_edge(best, len(acc)))}
+    ws_limit = WS_BUDGET * float(metrics["passive"]["rms_travel"][best])
+    for sw in SWEEPS[1:]:
+        m = metrics[sw.strategy]
+        choices[sw.strategy] = edge_free_optimum(m["rms_body_acc"], m["rms_travel"], ws_limit)
+    return choices
+
+
+def operating_point(sweep: Sweep, choice: Choice, acc) -> dict:
+    """JSON of ``choice`` on ``sweep``: gain, rule, edge flag and the rule in words (``acc``: the RMS accelerations)."""
+    if choice.rule == "minimum":
+        text = "minimum RMS acceleration"
+        if choice.on_edge:
+            budget = "" if sweep.strategy == "passive" else f"; no gain within {WS_BUDGET:g} x passive working space"
+            text += f" (on the sweep's edge{budget})"
+    else:
+        text = (f"least RMS acceleration with RMS working space <= {WS_BUDGET:g} x passive (the minimum, "
+                f"{gain_text(sweep, sweep.values[int(np.argmin(acc))])}, is on the sweep's edge)")
+    return {"param": sweep.param, "gain": float(sweep.values[choice.index]), "rule": choice.rule,
+            "on_edge": choice.on_edge, "rule_text": text}
 
 
 def run(out: pathlib.Path, duration: float | None = None, show_progress: bool = True) -> dict:
@@ -65,8 +110,10 @@ def run(out: pathlib.Path, duration: float | None = None, show_progress: bool = 
     sweeps = {inp: {sw.strategy: run_sweep(sw, duration, {"road": {"shape": inp}}, progress,
                                            scenario=scenarios[sw.strategy]) for sw in SWEEPS}
               for inp in INPUTS}
-    ops = {sw.strategy: int(np.argmin(sweeps[SELECT_ON][sw.strategy]["rms_body_acc"])) for sw in SWEEPS}
-    result = {"operating_points": {sw.strategy: {"param": sw.param, "gain": float(sw.values[ops[sw.strategy]])}
+    choices = choose_operating_points(sweeps[SELECT_ON])
+    ops = {s: c.index for s, c in choices.items()}
+    result = {"operating_points": {sw.strategy: operating_point(sw, choices[sw.strategy],
+                                                                sweeps[SELECT_ON][sw.strategy]["rms_body_acc"])
                                    for sw in SWEEPS}, "inputs": {}}
     for inp in INPUTS:
         ref = pick(sweeps[inp]["passive"], ops["passive"], KEYS)
@@ -144,7 +191,7 @@ def _report(out: pathlib.Path, result: dict, scenarios: dict[str, Scenario]) -> 
     ops = result["operating_points"]
     sweeps = {sw.strategy: sw for sw in SWEEPS}
     rows = [[LABELS[s], f"{sw.scenario} ({sw.node}.{sw.param})", grid_text(sw), gain_text(sw, ops[s]["gain"]),
-             THESIS["operating_points"][s]] for s, sw in sweeps.items()]
+             ops[s]["rule_text"], THESIS["operating_points"][s]] for s, sw in sweeps.items()]
 
     def each(get, fmt):
         return same_or_each({sc.name: get(sc) for sc in scenarios.values()}, fmt)
@@ -157,9 +204,10 @@ def _report(out: pathlib.Path, result: dict, scenarios: dict[str, Scenario]) -> 
             f"{road['band_lo_hz']}-{road['band_hi_hz']} Hz, filtered); exchange step h = "
             f"{each(lambda sc: sc.h, lambda h: f'{h * 1e3:g} ms')}, {each(lambda sc: sc.duration, '{:g} s'.format)} "
             f"per run of which the first {each(lambda sc: sc.skip_s, '{:g} s'.format)} are skipped; each gain swept "
-            f"as one batch on the offline engine; operating points at minimum RMS acceleration on {SELECT_ON} "
-            "(Table 5-1 method), held for all inputs.", "", "## Operating points (Table 5-1)", "",
-            markdown_table(["strategy", "scenario (swept parameter)", "swept", "ours", "thesis"], rows), "",
+            f"as one batch on the offline engine; operating points chosen on {SELECT_ON} and held for all inputs.", "",
+            "## Operating points (Table 5-1)", "",
+            _rule_paragraph(result), "",
+            markdown_table(["strategy", "scenario (swept parameter)", "swept", "ours", "rule", "thesis"], rows), "",
             "## Improvement over the optimised passive system (Fig. 5-10), %", ""]
     for inp, rows_ in result["inputs"].items():
         text += [f"### {inp}", "", markdown_table(
@@ -174,10 +222,32 @@ def _report(out: pathlib.Path, result: dict, scenarios: dict[str, Scenario]) -> 
     return path
 
 
+def _rule_paragraph(result: dict) -> str:
+    """The operating-point rule, which strategies it held to the working-space budget and why."""
+    ops, sweeps = result["operating_points"], result["sweeps"][SELECT_ON]
+    passive_ws = result["inputs"][SELECT_ON]["passive"]["rms_ws"]
+    held = [s for s, op in ops.items() if op["rule"] != "minimum"]
+    least_ws = "; ".join(f"the least RMS working space of the {LABELS[s]} sweep is "
+                         f"{min(sweeps[s]['rms_ws']) / passive_ws:.2f} x passive" for s in held)
+    return (f"Rule: the minimum RMS acceleration on {SELECT_ON} (the Table 5-1 method) where it lies inside the "
+            "sweep. An ideal skyhook's acceleration keeps falling as its gain rises, up to the sampled loop's "
+            "stability limit, so where the minimum is on the sweep's edge a wider sweep would only move the bound: "
+            "the point is chosen on the conflict diagram instead, as the least RMS acceleration whose RMS working "
+            f"space is at most {WS_BUDGET:g} x the passive operating point's (the thesis' fully active point costs "
+            f"{WS_BUDGET - 1:.0%} working space, Fig. 5-10(a), so the acceleration improvements compare at that cost"
+            + (f"; {least_ws}" if held else "")
+            + "). Held to the budget: " + (", ".join(LABELS[s] for s in held) or "none") + ". "
+            + edge_note(ops, LABELS))
+
+
 def _discussion(result: dict, scenarios: dict[str, Scenario]) -> str:
     r = result["inputs"]
     lin = " / ".join(f"{r[i]['linearised_skyhook']['acc_improvement_pct']:.0f}" for i in INPUTS)
     onoff = " / ".join(f"{r[i]['onoff_skyhook']['acc_improvement_pct']:.0f}" for i in INPUTS)
+
+    def bench(s):
+        v = r[SELECT_ON][s]
+        return f"{v['acc_improvement_pct']:.0f} % at {-v['ws_improvement_pct']:.0f} % worse working space"
     h = same_or_each({sc.name: sc.h for sc in scenarios.values()}, lambda v: f"{v * 1e3:g} ms")
     v_rms = same_or_each({sc.name: param(sc, "road", "velocity_rms") for sc in scenarios.values()}, "{:g}".format)
     return (
@@ -185,7 +255,8 @@ def _discussion(result: dict, scenarios: dict[str, Scenario]) -> str:
         "for MR linearised skyhook and 15 % for on/off, 64 % for fully active and 36 % for ideal semi-active, the "
         "last two at 58 % and 18 % worse working space; the linearised result stays consistently good across "
         "inputs while on/off degrades as the frequency content rises. "
-        f"Ours: linearised {lin} % and on/off {onoff} % on {' / '.join(INPUTS)}. "
+        f"Ours: linearised {lin} % and on/off {onoff} % on {' / '.join(INPUTS)}; on {SELECT_ON} fully active "
+        f"{bench('fully_active_skyhook')} and ideal semi-active {bench('ideal_semiactive_skyhook')}. "
         "Differences come first from the damper: the thesis' identified RD-1005-3 parameters are not published, "
         "ours (docs/damper_model.md) have their own off-state damping and force per ampere, so optimal I_max and "
         "the on/off trade-off differ; second from the excitation amplitude, which the thesis does not state "

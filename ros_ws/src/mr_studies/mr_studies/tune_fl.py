@@ -10,9 +10,16 @@ displacement, Sec. 5.4 / Fig. 5-5) while the controller demands a viscous force 
 over the set-point gains D = 2-10 kNs/m that the thesis validated (Fig. 5-6).  All (G, B, D)
 combinations run as one vectorised batch on the offline engine: a coarse log-spaced grid, then
 a finer grid around the best point.
+
+``--damper`` picks the damper and the thesis' gains for it (:data:`DAMPERS`): ``rd1005`` (the Ch. 5
+RD-1005-3 set, broadband rig, thesis G = 0.0015 A/N, B = 0.6) or ``carrera`` (the Sec. 6.4 Carrera
+set with its 0.36 force scaling, the Fig. 6-12 sine 5 mm / 4 Hz, thesis G = 0.001 A/N, B = 0.8, over
+D = 4-8 kNs/m: the Fig. 6-12 responses at 2 and 10 kNs/m are the device's limits, not tracking tests).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -22,6 +29,20 @@ from mr_sim.engine import simulate
 
 D_VALUES = (2000.0, 4000.0, 6000.0, 8000.0, 10000.0)
 THESIS_G, THESIS_B = 0.0015, 0.6
+
+
+@dataclass(frozen=True)
+class Damper:
+    """A damper's tuning set-up: its rig scenario, the set-point gains D and the thesis' gains for it."""
+
+    scenario: str
+    d_values: tuple[float, ...]
+    thesis_G: float  # A/N
+    thesis_B: float
+
+
+DAMPERS = {"rd1005": Damper("fl_rig", D_VALUES, THESIS_G, THESIS_B),
+           "carrera": Damper("fl_rig_carrera", (4000.0, 6000.0, 8000.0), 0.001, 0.8)}
 
 
 def tracking_errors(scenario: Scenario, G, B, D) -> np.ndarray:
@@ -47,10 +68,15 @@ def _grid_errors(scenario, g_values, b_values, d_values) -> np.ndarray:
     return e.mean(axis=2)
 
 
-def tune(scenario_name: str = "fl_rig", duration: float | None = None, d_values=D_VALUES,
-         show_progress: bool = True) -> dict:
-    """Grid-search G and B; return them with the error achieved and the thesis gains' error."""
-    scenario = load_scenario(scenario_name, duration=duration)
+def tune(scenario_name: str | None = None, duration: float | None = None, d_values=None,
+         show_progress: bool = True, damper: str = "rd1005") -> dict:
+    """Grid-search G and B for ``damper`` (a key of :data:`DAMPERS`) on its rig scenario (or ``scenario_name``);
+    return them with the error achieved and the thesis gains' error."""
+    if damper not in DAMPERS:
+        raise ValueError(f"unknown damper {damper!r}; known: {', '.join(DAMPERS)}")
+    setup = DAMPERS[damper]
+    d_values = setup.d_values if d_values is None else d_values
+    scenario = load_scenario(scenario_name or setup.scenario, duration=duration)
     progress = Progress(3, "tune-fl") if show_progress else None
     g1 = np.geomspace(1e-4, 3e-3, 12)
     b1 = np.array([0.0, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0])
@@ -66,13 +92,15 @@ def tune(scenario_name: str = "fl_rig", duration: float | None = None, d_values=
     if progress:
         progress.advance()
     d = np.asarray(d_values)
-    per_d = tracking_errors(scenario, np.r_[np.full(d.size, G), np.full(d.size, THESIS_G)],
-                            np.r_[np.full(d.size, B), np.full(d.size, THESIS_B)], np.r_[d, d])
+    per_d = tracking_errors(scenario, np.r_[np.full(d.size, G), np.full(d.size, setup.thesis_G)],
+                            np.r_[np.full(d.size, B), np.full(d.size, setup.thesis_B)], np.r_[d, d])
     if progress:
         progress.advance()
     return {
         "G": G, "B": B, "error_pct": 100.0 * float(per_d[: d.size].mean()),
         "per_gain": [{"D": float(dv), "error_pct": 100.0 * float(e)} for dv, e in zip(d, per_d[: d.size])],
-        "thesis_gains": {"G": THESIS_G, "B": THESIS_B, "error_pct": 100.0 * float(per_d[d.size:].mean())},
-        "scenario": scenario.name, "duration_s": scenario.duration,
+        "thesis_gains": {"G": setup.thesis_G, "B": setup.thesis_B, "error_pct": 100.0 * float(per_d[d.size:].mean()),
+                         "per_gain": [{"D": float(dv), "error_pct": 100.0 * float(e)}
+                                      for dv, e in zip(d, per_d[d.size:])]},
+        "damper": damper, "scenario": scenario.name, "duration_s": scenario.duration,
     }

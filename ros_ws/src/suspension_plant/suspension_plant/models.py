@@ -12,11 +12,11 @@ Registry convention (the same in every package's ``models.py``; :mod:`mr_bringup
 from mr_core.block import Block, ParamSpec
 from suspension_plant.displacement_rig import DisplacementRig
 from suspension_plant.mass_isolator import MassIsolator, MassIsolatorCh6
-from suspension_plant.quarter_car import QuarterCar
+from suspension_plant.quarter_car import QuarterCar, QuarterCarCh6
 
 MODELS: dict[str, dict[str, type[Block]]] = {
-    "plant": {"quarter_car": QuarterCar, "mass_isolator": MassIsolator, "mass_isolator_ch6": MassIsolatorCh6,
-              "displacement_rig": DisplacementRig},
+    "plant": {"quarter_car": QuarterCar, "quarter_car_ch6": QuarterCarCh6, "mass_isolator": MassIsolator,
+              "mass_isolator_ch6": MassIsolatorCh6, "displacement_rig": DisplacementRig},
 }
 
 NODE_PARAMS: dict[str, tuple[ParamSpec, ...]] = {}

@@ -72,3 +72,30 @@ class QuarterCar(LinearPlant):
             np.stack([z, z, -Kw, -Cw, Kw, Cw, z], -1),          # dynamic tyre force
         ], 1)
         return M, C
+
+
+class QuarterCarCh6(QuarterCar):
+    """The small passenger car of the Sec. 6.4 quarter-car HILS study (thesis Fig. 6-11).
+
+    Its values are printed in the figure only; the text pins them down.  The sprung-mass frequency is
+    1.6 Hz, and D = 1-5 kNs/m "approximately corresponds to sprung mass damping ratios between 0.2 and 1",
+    so with zeta = D / (2 sqrt(K M_c)) and sqrt(K / M_c) = 2 pi 1.6 rad/s::
+
+        sqrt(K M_c) = 1000 / (2 * 0.2) = 2500 Ns/m,   K / M_c = (2 pi 1.6)^2 = 101 s^-2
+        M_c = 2500 / 10.05 = 249 kg,   K = 2500 * 10.05 = 25.1 kN/m    ->  M_c = 250 kg, K = 25 kN/m
+
+    (1.59 Hz; zeta = 0.2 at 1 kNs/m and 1.0 at 5 kNs/m exactly).  The 11.5 Hz wheel-hop frequency then
+    sets the tyre stiffness for a chosen unsprung mass: M_w = 35 kg (a small car's wheel, hub and half the
+    suspension links; Table 5-2 uses the same), and K_w = 157 kN/m puts the coupled wheel-hop mode of the
+    undamped 2DOF at 11.5 Hz (the uncoupled estimate sqrt((K + K_w) / M_w) / 2 pi = 11.49 Hz); the
+    coupled body mode, with the tyre in series, is 1.48 Hz.  Tyre damping as Table 5-2 (80 Ns/m).
+    """
+
+    NAME = "quarter_car_ch6"
+    PARAMS = (
+        ParamSpec("M_c", 250.0, "body mass of the Sec. 6.4 car (Fig. 6-11; derived in the class docstring)", **MASS),
+        ParamSpec("M_w", 35.0, "wheel assembly mass (chosen, class docstring)", **MASS),
+        ParamSpec("K", 25000.0, "suspension stiffness: 1.6 Hz sprung-mass frequency (Sec. 6.4)", **STIFF),
+        ParamSpec("K_w", 157000.0, "tyre stiffness: 11.5 Hz wheel hop (Sec. 6.4)", **STIFF),
+        ParamSpec("C_w", 80.0, "tyre damping rate (as Table 5-2)", unit="Ns/m", lo=0.0, hi=1e6),
+    )

@@ -77,3 +77,19 @@ def test_batch_matches_single():
 def test_bad_parameters(bad):
     with pytest.raises(ParameterError, match="allowed|known"):
         QuarterCar().reset(bad)
+
+
+def test_sec_6_4_car_frequencies_and_damping_ratios():
+    """Sec. 6.4: sprung-mass frequency 1.6 Hz, D = 1-5 kNs/m giving damping ratios 0.2-1, wheel hop 11.5 Hz."""
+    from suspension_plant.quarter_car import QuarterCarCh6
+
+    plant = QuarterCarCh6()
+    plant.reset()
+    p = plant.params
+    assert np.sqrt(p["K"] / p["M_c"]) / (2 * np.pi) == pytest.approx(1.6, abs=0.02)
+    for D, zeta in ((1000.0, 0.2), (5000.0, 1.0)):
+        assert D / (2 * np.sqrt(p["K"] * p["M_c"])) == pytest.approx(zeta, rel=0.02)
+    eig = np.linalg.eigvals(plant._M[0, :4, :4])
+    f = np.sort(np.abs(eig.imag)) / (2 * np.pi)
+    assert f[2] == pytest.approx(11.5, abs=0.05)  # wheel hop (coupled, with the tyre damping)
+    assert 1.4 < f[0] < 1.6  # body mode with the tyre in series

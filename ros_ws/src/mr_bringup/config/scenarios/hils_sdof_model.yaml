@@ -12,14 +12,17 @@ road:
     model: filtered_noise
     shape: butter25
     # white noise of constant velocity amplitude through the 25 Hz Butterworth (Sec. 6.3); the thesis gives no
-    # level: 0.3 m/s puts the RMS working space at 2-5 mm, the range of Fig. 6-8
-    velocity_rms: 0.3
+    # level: 0.35 m/s puts the RMS working space at 2-4.5 mm, the range of Fig. 6-8, with the Sec. 6.3 damping
+    velocity_rms: 0.35
 plant:
   ros__parameters:
     model: mass_isolator_ch6
 damper:
   ros__parameters:
     model: mr_dynamic
+    # Sec. 6.3: a zero-field damping ratio of 0.2 on this isolator (the Ch. 5 set gives 0.146): C_eq = 1002 Ns/m
+    # at 5 Hz, 5 mm, 0 A (docs/damper_model.md, "The Ch. 6 SDOF set-up")
+    C_post: 920.0
 controller:
   ros__parameters:
     model: semi_active
