@@ -306,7 +306,7 @@ class OleoStrut(Block):
         ParamSpec("valve_gap", 0.59e-3, "MR valve annular gap h (Table 3-3)", "m", 1.0e-5, 0.01),
         ParamSpec("valve_mean_diameter", 30.73e-3, "MR valve mean annulus diameter d (Table 3-3)", "m", 1.0e-3, 1.0),
         ParamSpec("valve_active_length", 26.63e-3, "MR valve active (field) length, all stages (Table 3-3: "
-                  "3 stages x 2 t_a)", "m", 0.0, 1.0),
+                  "3 stages x l_a, l_a = 2 t_b = t_a by Eq. 3-19)", "m", 0.0, 1.0),
         ParamSpec("valve_inactive_length", 18.37e-3, "MR valve inactive length (Table 3-3: l_t - active)", "m",
                   0.0, 1.0),
         ParamSpec("viscosity", 0.1, "MR fluid plastic viscosity: AD57 0.1 Pa s (Table 3-2), 0.14 identified (Ch. 4)",
@@ -380,10 +380,11 @@ STRUT_PRESETS: dict[str, dict[str, Any]] = {
     # as 93 + 80 ml.  Its valve is the MR valve of Table 4-1 (MR_VALVE_PRESETS["ch4_prototype"]).
     "ch4_prototype": dict(P_a0=7.5e5, v_a0=66e-6, v_10=93e-6, v_20=80e-6, a_2i=_area(28.0), a_2o=_area(32.0),
                           m=1.33, beta=0.3e9, rho=3290.0,
-                          # its MR valve, Table 4-1: one stage, l = 14 mm, h = 0.6 mm, t_a = 5.79 mm (active
-                          # 2 t_a), d = 20.42 mm; identified viscosity 0.14 Pa s (Sec. 4.4)
+                          # its MR valve, Table 4-1: one stage, l = 14 mm, h = 0.6 mm, t_a = 5.79 mm, t_b = 2.89 mm:
+                          # active l_a = 2 t_b = t_a (Eq. 3-19), inactive l - l_a; d = 20.42 mm; identified
+                          # viscosity 0.14 Pa s (Sec. 4.4)
                           flow_element="mr_valve", valve_gap=0.6e-3, valve_mean_diameter=20.42e-3,
-                          valve_active_length=11.58e-3, valve_inactive_length=2.42e-3, viscosity=0.14),
+                          valve_active_length=5.79e-3, valve_inactive_length=8.21e-3, viscosity=0.14),
     # Large-scale telescopic gear, Table 3-4: a_2o = the reference (rod) area a_1o, a_2i = the piston
     # head.  Assumed: v_10 = 1 l, v_20 = a_2i x 0.45 m, and an orifice of 17.1 mm, C_d = 0.6, that
     # passes the [dP_max, Q_max] = [19.3 MPa, 0.0291 m^3/s] of Table 3-5 in oil (no passive LST model

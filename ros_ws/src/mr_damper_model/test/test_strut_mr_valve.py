@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mr_damper_model.mr_valve import AnnularValve
-from mr_damper_model.oleo_strut import STRUT_PRESETS, MRValveElement, strut_model
+from mr_damper_model.oleo_strut import MR_VALVE_PRESETS, STRUT_PRESETS, MRValveElement, strut_model
 
 
 def test_mr_valve_element_is_the_buckingham_valve():
@@ -26,3 +26,28 @@ def test_ch4_prototype_preset_uses_its_table_4_1_valve():
     assert isinstance(valve, AnnularValve)
     assert (valve.gap, valve.mean_diameter, valve.viscosity) == (0.6e-3, 20.42e-3, 0.14)
     assert float(m.beta) == 0.3e9 and float(m.m) == 1.33 and float(m.v_a0) == pytest.approx(66e-6)
+
+
+def test_ch4_prototype_valve_active_length_is_one_stage_2_t_b():
+    """Table 4-1, one stage: Eq. 3-19 gives l_a = 2 t_b = t_a = 5.79 mm (not 2 t_a), the rest of l = 14 mm inactive."""
+    valve = strut_model(STRUT_PRESETS["ch4_prototype"]).element.valve
+    table = MR_VALVE_PRESETS["ch4_prototype"]
+    assert valve.active_length == pytest.approx(table["t_a"])
+    assert valve.active_length == pytest.approx(2.0 * table["t_b"], rel=2e-3)  # t_b = 2.89 mm is t_a / 2 rounded
+    assert valve.active_length + valve.inactive_length == pytest.approx(table["l"])
+
+
+@pytest.mark.parametrize("tau_y", [0.0, 16e3, 43e3])
+def test_ch4_prototype_quasi_steady_drop_is_eq_3_6(tau_y):
+    """The corrected prototype valve's drop against Eq. 3-6 solved directly (the cubic in dP, its root above
+    the yield pressure) over the active length, plus the Newtonian drop over the inactive length."""
+    valve = strut_model(STRUT_PRESETS["ch4_prototype"]).element.valve
+    h, b, mu = valve.gap, np.pi * valve.mean_diameter, valve.viscosity
+    l_a, l_i = valve.active_length, valve.inactive_length
+    for q in (1e-6, 1e-5, 1e-4):  # 0.0016-0.16 m/s on the 28 mm bore
+        newtonian = 12.0 * mu * l_a * q / (b * h ** 3)
+        a = l_a * tau_y / h
+        roots = np.roots([1.0, -(newtonian + 3.0 * a), 0.0, 4.0 * a ** 3])  # Eq. 3-6
+        active = max(r.real for r in roots if abs(r.imag) < 1e-6 * abs(r) and r.real >= 2.0 * a)
+        expected = active + 12.0 * mu * l_i * q / (b * h ** 3)
+        assert valve.pressure_drop(np.array([q]), tau_y)[0] == pytest.approx(expected, rel=1e-9)
