@@ -205,6 +205,11 @@ def spread_stats(values) -> dict:
     return {"mean": float(v.mean()), "std": float(v.std(ddof=1)), "min": float(v.min()), "max": float(v.max())}
 
 
+def spread_text(stats: dict) -> str:
+    """A :func:`spread_stats` result as a table cell: "mean ± std [min, max]"."""
+    return f"{stats['mean']:.1f} ± {stats['std']:.1f} [{stats['min']:.1f}, {stats['max']:.1f}]"
+
+
 def with_improvements(row: dict, reference: dict, pairs: dict[str, str]) -> dict:
     """``row`` plus ``<name>_improvement_pct`` for each name -> metric key (> 0: better)."""
     out = dict(row)

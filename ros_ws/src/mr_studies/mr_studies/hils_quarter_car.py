@@ -40,7 +40,7 @@ from mr_analysis.spectra import psd
 from mr_bringup.progress import Progress
 from mr_bringup.scenario import Scenario, load_scenario
 from mr_sim.engine import simulate
-from mr_studies.common import markdown_table, on_edge, param, spread_stats
+from mr_studies.common import markdown_table, on_edge, param, spread_stats, spread_text
 
 SIMULATIONS = {"ideal": "hils_quarter_car_model", "hils": "hils_quarter_car_sim"}
 ROADS = ("motorway", "principal")
@@ -370,14 +370,12 @@ def _spread_section(result: dict) -> list[str]:
     lines = ["## How much the roads' results depend on the random record", ""]
     if not result["seed_spread"]:
         return lines + ["No further road records were run."]
-    def cell(v):
-        return f"{v['mean']:.1f} +- {v['std']:.1f} ({v['min']:.1f} to {v['max']:.1f})"
     seeds = "; ".join(f"{r}: seeds {', '.join(map(str, v))}" for r, v in result["spread_seeds"].items())
     return lines + [
         f"HILS simulation at the motorway operating points, improvement over linearised (CBA / WCF / SWS, %) over "
-        f"the records {seeds} (the first is the record above): mean +- sample std (min to max).", "",
+        f"the records {seeds} (the first is the record above): mean ± sample std [min, max].", "",
         markdown_table(["road", "strategy", "CBA", "WCF", "SWS"],
-                       [[road, LABELS[s], *(cell(v[f"{n}_improvement_pct"]) for n in IMPROVEMENTS)]
+                       [[road, LABELS[s], *(spread_text(v[f"{n}_improvement_pct"]) for n in IMPROVEMENTS)]
                         for road, rows in result["seed_spread"].items() for s, v in rows.items() if s != REFERENCE])]
 
 

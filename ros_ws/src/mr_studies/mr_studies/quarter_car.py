@@ -39,6 +39,7 @@ from mr_studies.common import (
     run_sweep,
     same_or_each,
     spread_stats,
+    spread_text,
     with_improvements,
 )
 
@@ -257,9 +258,7 @@ def _rule_comparison(result: dict) -> list[str]:
 
 def _spread_section(result: dict) -> list[str]:
     """Report lines: the improvements' spread over each road's records."""
-    def cell(v):
-        return f"{v['mean']:.1f} ± {v['std']:.1f} [{v['min']:.1f}, {v['max']:.1f}]"
-    rows = [[road, LABELS[s], *(cell(v[f"{k}_improvement_pct"]) for k in IMPROVEMENTS)]
+    rows = [[road, LABELS[s], *(spread_text(v[f"{k}_improvement_pct"]) for k in IMPROVEMENTS)]
             for road, strategies in result["seed_spread"].items() for s, v in strategies.items()]
     seeds = "; ".join(f"{road} {', '.join(map(str, seeds))}" for road, seeds in result["spread_seeds"].items())
     return ["## Spread over road records, %", "",
