@@ -5,7 +5,8 @@ implements ``kernel``, in every mode of its string parameters with choices (so e
 strategy), with random valid parameters (the defaults scaled by up to 2 either way within their
 ranges or, for a default of 0, a point of a 1000-step grid over the range; per batch element where
 batchable), a random batch size of 1 to 8, a random step and random finite inputs of plausible
-magnitude:
+magnitude (or, where a block needs inputs consistent with each other, drawn by its hint in
+:data:`INPUT_HINTS`):
 
 * two blocks reset alike are advanced a few steps, one by ``output`` (its direct-feedthrough
   outputs, if any) and ``step``, the other by its output and step kernels' compiled functions on
@@ -44,10 +45,11 @@ ATOL = 1e-12
 #: Input magnitudes by topic (inputs are drawn in [-scale, scale]); other topics get 1.
 SCALES = {"damper/displacement": 0.02, "damper/velocity": 1.0, "damper/current_cmd": 2.5, "damper/force": 3000.0,
           "damper/force_demand": 3000.0, "plant/body_velocity": 1.0, "plant/wheel_velocity": 1.0,
-          "road/displacement": 0.05, "road/velocity": 1.0}
+          "road/displacement": 0.05, "road/velocity": 1.0, "landing/strut_force": 2e4}
 #: Blocks the registries must expose with a kernel (more are picked up as they appear).
 EXPECTED = {"Controller", "MRDamper", "ViscousDamper", "IdealActuator", "QuarterCar", "MassIsolator",
-            "MassIsolatorCh6", "PsdRoad", "FilteredNoise", "CsvReplay"}
+            "MassIsolatorCh6", "PsdRoad", "FilteredNoise", "CsvReplay", "OleoStrut", "DropTest",
+            "YieldStressController", "CarreraDamper"}
 #: Further modes of blocks whose kind depends on a numeric parameter: each is checked with every string mode.
 EXTRA_MODES = {Controller: ({"compute_delay_steps": 0},)}
 #: Configurations in which a block legitimately has no kernel: parameters and the reason.
@@ -182,8 +184,40 @@ def draw_skip(draw, cls, params: dict) -> int:
     return near
 
 
-def draw_inputs(draw, cls, n: int, steps: int) -> list[dict]:
-    """``steps`` input dicts of finite ``(n,)`` float64 arrays in [-scale, scale] of each topic."""
+def strut_stroke(draw, params: dict, n: int, steps: int, h: float) -> list[dict]:
+    """Input hint for the oleo-pneumatic strut: a stroke in ``[0, x_max]``, ``x_max`` a quarter of the shortest
+    chamber 2 (``v_20 / a_2i``) and gas column (``v_a0 / a_2o``), at rates of -2 to 4 m/s that keep it there, each
+    displacement the previous one advanced by its rate within 10 % (the mismatch a plant integrator makes: the
+    strut's no-time-to-flow jump); yield stresses of -20 to 100 kPa (the negative ones clipped to 0).  Independent
+    draws in a range would empty a chamber or squeeze the gas out (negative volumes and pressures).  Values are
+    points of 1000-step grids: a drop across the valve below about 1e-154 Pa (from a stroke rate like 1e-170 m/s)
+    underflows the Buckingham flow's ``P^2`` to 0/0, in ``mr_valve`` and the kernel alike."""
+    x_max = 0.25 * float(np.min(np.minimum(np.asarray(params["v_20"]) / np.asarray(params["a_2i"]),
+                                           np.asarray(params["v_a0"]) / np.asarray(params["a_2o"]))))
+
+    def column(lo, hi):
+        return lo + np.array(draw(st.lists(st.integers(0, 1000), min_size=n, max_size=n))) * ((hi - lo) / 1000)
+
+    x, out = column(0.0, x_max), []
+    for _ in range(steps):
+        lo, hi = np.maximum(-2.0, -x / h), np.minimum(4.0, (x_max - x) / h)
+        out.append({"landing/strut_displacement": x, "landing/strut_velocity": column(lo, hi),
+                    "landing/yield_stress_cmd": column(-2e4, 1e5)})
+        x = np.clip(x + out[-1]["landing/strut_velocity"] * h * (1.0 + column(-0.1, 0.1)), 0.0, x_max)
+    return out
+
+
+#: Input hints by block NAME: ``hint(draw, params, n, steps, h) -> [inputs of each step]`` where inputs drawn
+#: independently in the ranges of :data:`SCALES` are not physically valid.
+INPUT_HINTS = {"oleo_strut": strut_stroke}
+
+
+def draw_inputs(draw, cls, n: int, steps: int, params: dict, h: float) -> list[dict]:
+    """``steps`` input dicts of finite ``(n,)`` float64 arrays: by the block's hint, or in [-scale, scale] per topic."""
+    hint = INPUT_HINTS.get(cls.NAME)
+    if hint:
+        return hint(draw, params, n, steps, h)
+
     def one(topic):
         scale = SCALES.get(topic, 1.0)
         values = draw(st.lists(st.floats(-scale, scale, allow_nan=False), min_size=n, max_size=n))
@@ -304,7 +338,7 @@ def test_kernel_matches_numpy_step(cls, fixed, no_kernel, workdir, data):
         if no_kernel:
             pytest.skip(f"{cls.__name__} has no kernel: {no_kernel}")
         pytest.fail(f"{cls.__name__}.kernel({h}) is None for {params}")
-    inputs = draw_inputs(draw, cls, n, draw(st.integers(1, 6), label="steps") + 1)
+    inputs = draw_inputs(draw, cls, n, draw(st.integers(1, 6), label="steps") + 1, params, h)
     check_kernel(numpy_block, compiled_block, kernel, h, inputs)
 
 

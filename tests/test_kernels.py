@@ -108,7 +108,23 @@ def test_fallbacks_to_numpy():
     seen = []
     assert simulate(onoff, keep=None, observe=lambda k, bus: seen.append(k)).backend == "numpy"
     assert seen[-1] == 3000
+    assert simulate(onoff, keep=None, backend="numpy").kernel_nodes == ()
     with pytest.raises(ValueError, match="backend"):
         simulate(onoff, backend="cuda")
     with pytest.raises(ValueError, match="unknown topic"):
         simulate(onoff, keep=["plant/no_such_topic"])
+
+
+def test_python_loop_fires_blocks_with_kernels_compiled():
+    """The Python loop (an observer; a block without a kernel) fires every block that has kernels through them:
+    with an observer it is the compiled loop, exactly; beside the numpy controller of the HILS graph it is the
+    numpy loop to rounding."""
+    onoff = load_scenario("quarter_car_onoff", duration=2.0)
+    compiled, observed = simulate(onoff), simulate(onoff, observe=lambda k, bus: None)
+    assert set(observed.kernel_nodes) == set(onoff.nodes) and compiled.backend == "compiled"
+    for t, v in compiled.series.items():
+        np.testing.assert_array_equal(observed.series[t], v, err_msg=t)
+    hils = load_scenario("hils_sdof_model", duration=2.0)
+    mixed, ref = simulate(hils), simulate(hils, backend="numpy")
+    assert "controller" not in mixed.kernel_nodes and {"plant", "damper"} <= set(mixed.kernel_nodes)
+    assert _relative_error(mixed.series, ref.series) < 1e-9

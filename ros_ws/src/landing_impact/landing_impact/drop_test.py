@@ -28,6 +28,10 @@ with their common momentum.  :func:`monolithic_reference` solves drop test and s
 (:mod:`mr_damper_model.oleo_strut`) as one stiff ODE with events, :func:`simulate_coupled`
 runs the two blocks on the project's offline engine (:mod:`mr_sim.engine`), on its exchange schedule (the
 strut force is a state: direct-feedthrough on no input of the same instant, docs/schedule.md).
+Both blocks have compiled kernels (:meth:`DropTest.kernel` and :meth:`DropTest.output_kernel`: the same
+RK4 substeps and events per batch element, with the laws below shared with the numpy step), which the
+engine's Python loop fires (the drop test ends the run at lift-off, so the whole-loop compilation does not
+apply).
 
 Recommended exchange step: ``h = 2e-4 s`` (5 kHz, :data:`RECOMMENDED_H`) with the strut's default
 10 substeps: the largest of 1e-3, 5e-4, 2e-4, 1e-4 s at which the coupled passive I-23
@@ -52,6 +56,7 @@ import numpy as np
 from scipy.integrate import cumulative_trapezoid, solve_ivp
 
 from mr_controllers.yield_stress import YieldStressController
+from mr_core import kernels
 from mr_core.block import Block, ParameterError, ParamSpec, column, resolve_params
 from mr_damper_model.oleo_strut import OleoStrut, strut_force, strut_model, strut_rhs
 from mr_sim import engine
@@ -64,17 +69,44 @@ _IMPACT = "thesis Sec. 3.4, Table 3-1 (I-23 worst case)"
 
 def tyre_force(z_w: Any, params: Mapping) -> np.ndarray:
     """Eq. 3-11: ``F_t = c z_w^r`` for a compressed tyre, 0 in the air (N)."""
-    return params["c"] * np.maximum(z_w, 0.0) ** params["r"]
+    return _tyre_force(z_w, params["c"], params["r"])
 
 
 def locked_acceleration(z: Any, params: Mapping) -> np.ndarray:
     """Eq. 3-12: acceleration of the locked gear, ``g - (L + F_t) / (m_p + m_w)`` (m/s^2, down +)."""
-    return params["g"] - (params["L"] + tyre_force(z, params)) / (params["m_p"] + params["m_w"])
+    return _locked_acceleration(z, params["g"], params["L"], params["m_p"], params["m_w"], params["c"], params["r"])
 
 
 def critical_acceleration(strut_force_n: Any, params: Mapping) -> np.ndarray:
     """Eq. 3-13: ``(m_p g - L - F_s) / m_p``; the strut deflects once the locked acceleration is below it."""
-    return params["g"] - (params["L"] + strut_force_n) / params["m_p"]
+    return _critical_acceleration(strut_force_n, params["g"], params["L"], params["m_p"])
+
+
+@kernels.jitable
+def _tyre_force(z_w, c, r):
+    """Eq. 3-11 of the tyre constants."""
+    return c * np.maximum(z_w, 0.0) ** r
+
+
+@kernels.jitable
+def _locked_acceleration(z, g, L, m_p, m_w, c, r):
+    """Eq. 3-12 of the plant data."""
+    return g - (L + _tyre_force(z, c, r)) / (m_p + m_w)
+
+
+@kernels.jitable
+def _critical_acceleration(strut_force_n, g, L, m_p):
+    """Eq. 3-13 of the plant data."""
+    return g - (L + strut_force_n) / m_p
+
+
+@kernels.jitable
+def _accelerations(z_w, strut_force_n, locked, g, L, m_p, m_w, c, r):
+    """``(z_p'', z_w'')`` of the locked (Eq. 3-12) or free (Eqs. 3-9, 3-10) gear (m/s^2, down +)."""
+    ft = _tyre_force(z_w, c, r)
+    a_lock = g - (L + ft) / (m_p + m_w)
+    return (kernels.where(locked, a_lock, g - (L + strut_force_n) / m_p),
+            kernels.where(locked, a_lock, g - (ft - strut_force_n) / m_w))
 
 
 def drop_test_rhs(state: Any, strut_force_n: Any, locked: Any, params: Mapping) -> np.ndarray:
@@ -84,11 +116,8 @@ def drop_test_rhs(state: Any, strut_force_n: Any, locked: Any, params: Mapping) 
     ``F_s`` (N, compression +) and ``locked`` a boolean (array); vectorised over the last axis.
     """
     zp, vp, zw, vw = state
-    g, L, m_p, m_w = params["g"], params["L"], params["m_p"], params["m_w"]
-    ft = tyre_force(zw, params)
-    a_lock = g - (L + ft) / (m_p + m_w)
-    ap = np.where(locked, a_lock, g - (L + strut_force_n) / m_p)
-    aw = np.where(locked, a_lock, g - (ft - strut_force_n) / m_w)
+    ap, aw = _accelerations(zw, strut_force_n, locked, params["g"], params["L"], params["m_p"], params["m_w"],
+                            params["c"], params["r"])
     return np.stack([vp, ap, vw, aw])
 
 
@@ -181,11 +210,13 @@ class DropTest(Block):
             v = (p["m_p"] * s[1] + p["m_w"] * s[3]) / (p["m_p"] + p["m_w"])
             s[1], s[3] = np.where(top_out, v, s[1]), np.where(top_out, v, s[3])
             s[2] = np.where(top_out, s[0], s[2])
-        self._locked = (self._locked & ~unlock) | top_out
+        self._locked[...] = (self._locked & ~unlock) | top_out
         self._contact &= s[2] >= 0.0
 
     def step(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
-        """Advance ``[t, t + h]`` with the strut force held (RK4 substeps); return the sampled outputs at ``t + h``."""
+        """Advance ``[t, t + h]`` with the strut force held (RK4 substeps); return the sampled outputs at ``t + h``.
+
+        The state arrays are updated in place (the kernels share them)."""
         if not h > 0.0:
             raise ValueError(f"{self.NAME}: step length h = {h!r} s must be > 0")
         force = np.asarray(inputs["landing/strut_force"], dtype=float)
@@ -196,9 +227,78 @@ class DropTest(Block):
             k2 = drop_test_rhs(s + 0.5 * dt * k1, force, lk, p)
             k3 = drop_test_rhs(s + 0.5 * dt * k2, force, lk, p)
             k4 = drop_test_rhs(s + dt * k3, force, lk, p)
-            self._s = s + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            self._s[...] = s + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             self._switch(force)
         return self._outputs()
+
+    def output_kernel(self, h: float) -> kernels.Kernel:
+        """The compiled output (:func:`_output_kernel`) on the arrays :meth:`kernel` updates."""
+        return kernels.Kernel(_output_kernel, self.kernel(h).state)
+
+    def kernel(self, h: float) -> kernels.Kernel:
+        """The compiled step (:func:`_step_kernel`) over this plant's state."""
+        if not h > 0.0:
+            raise ValueError(f"{self.NAME}: step length h = {h!r} s must be > 0")
+        data = np.array([np.broadcast_to(self._p[k], (self.n,)) for k in _DATA], dtype=float)
+        return kernels.Kernel(_step_kernel, (self._s, self._locked, self._contact, data,
+                                             np.array([self.params["n_sub"]])))
+
+
+#: Rows of the plant data in the kernels' state.
+_DATA = ("g", "L", "m_p", "m_w", "c", "r")
+
+
+@kernels.kernel
+def _output_kernel(state, inputs, outputs, h):
+    """:meth:`DropTest.output` per batch element: the drop-mass acceleration with the strut force of t_k."""
+    s, locked, _, data, _ = state
+    force, out = inputs[0], outputs[0]
+    for i in range(out.size):
+        out[i] = _accelerations(s[2, i], force[i], locked[i], data[0, i], data[1, i], data[2, i], data[3, i],
+                                data[4, i], data[5, i])[0]
+
+
+@kernels.kernel
+def _step_kernel(state, inputs, outputs, h):
+    """:meth:`DropTest.step` per batch element: the same RK4 substeps, events and sampled outputs (numba)."""
+    s, locked, contact, data, config = state
+    force = inputs[0]
+    n_sub = config[0]
+    dt = h / n_sub
+    half, sixth = 0.5 * dt, dt / 6.0
+    for i in range(force.size):
+        g, L, m_p, m_w, c, r = data[0, i], data[1, i], data[2, i], data[3, i], data[4, i], data[5, i]
+        f, lk, on = force[i], locked[i], contact[i]
+        zp, vp, zw, vw = s[0, i], s[1, i], s[2, i], s[3, i]
+        for _ in range(n_sub):
+            ap1, aw1 = _accelerations(zw, f, lk, g, L, m_p, m_w, c, r)
+            vp2, vw2 = vp + half * ap1, vw + half * aw1
+            ap2, aw2 = _accelerations(zw + half * vw, f, lk, g, L, m_p, m_w, c, r)
+            vp3, vw3 = vp + half * ap2, vw + half * aw2
+            ap3, aw3 = _accelerations(zw + half * vw2, f, lk, g, L, m_p, m_w, c, r)
+            vp4, vw4 = vp + dt * ap3, vw + dt * aw3
+            ap4, aw4 = _accelerations(zw + dt * vw3, f, lk, g, L, m_p, m_w, c, r)
+            zp, vp, zw, vw = (zp + sixth * (vp + 2.0 * vp2 + 2.0 * vp3 + vp4),
+                              vp + sixth * (ap1 + 2.0 * ap2 + 2.0 * ap3 + ap4),
+                              zw + sixth * (vw + 2.0 * vw2 + 2.0 * vw3 + vw4),
+                              vw + sixth * (aw1 + 2.0 * aw2 + 2.0 * aw3 + aw4))
+            # DropTest._switch: unlock at the critical acceleration, re-lock at top-out, latch lift-off
+            unlock = lk and _locked_acceleration(zw, g, L, m_p, m_w, c, r) <= _critical_acceleration(f, g, L, m_p)
+            top_out = not lk and zp <= zw and vp < vw
+            if top_out:
+                vp = vw = (m_p * vp + m_w * vw) / (m_p + m_w)
+                zw = zp
+            lk = (lk and not unlock) or top_out
+            on = on and zw >= 0.0
+        s[0, i], s[1, i], s[2, i], s[3, i] = zp, vp, zw, vw
+        locked[i], contact[i] = lk, on
+        outputs[0][i] = zp - zw if not lk else 0.0
+        outputs[1][i] = vp - vw if not lk else 0.0
+        outputs[2][i] = _tyre_force(zw, c, r)
+        outputs[3][i] = zw
+        outputs[4][i] = zp
+        outputs[5][i] = vp
+        outputs[6][i] = 1.0 if on else 0.0
 
 
 #: Parameter sets of :class:`DropTest` (the strut's are ``mr_damper_model.oleo_strut.STRUT_PRESETS``).

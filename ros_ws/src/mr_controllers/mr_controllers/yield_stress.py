@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mr_core import kernels
 from mr_core.block import Block, ParamSpec, column
 
 
@@ -28,3 +29,16 @@ class YieldStressController(Block):
     def step(self, inputs, h):
         n = max(self.n, np.size(inputs["landing/strut_velocity"]))
         return {"landing/yield_stress_cmd": column(self.params["tau_y"], n)}
+
+    def kernel(self, h: float) -> kernels.Kernel:
+        """The compiled step (:func:`_step_kernel`): the held yield stress (a new ``tau_y`` takes a new kernel, as
+        the nodes and the engine ask for one per run or parameter change)."""
+        return kernels.Kernel(_step_kernel, (np.array(column(self.params["tau_y"], self.n), dtype=float),))
+
+
+@kernels.kernel
+def _step_kernel(state, inputs, outputs, h):
+    """:meth:`YieldStressController.step` per batch element: ``tau_y`` held (Pa)."""
+    tau, out = state[0], outputs[0]
+    for i in range(out.size):
+        out[i] = tau[i]

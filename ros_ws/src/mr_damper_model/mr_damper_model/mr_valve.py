@@ -161,7 +161,11 @@ class AnnularValve:
                                                 self.viscosity)
 
     def flow_rate(self, dp, tau_y) -> np.ndarray:
-        """Inverse of :meth:`pressure_drop`: Q(dP, tau_y) (m^3/s), zero for ``|dp|`` <= yield pressure."""
+        """Inverse of :meth:`pressure_drop`: Q(dP, tau_y) (m^3/s), zero for ``|dp|`` <= yield pressure.
+
+        The strut's compiled step has a scalar twin of this and :meth:`_active_drop`
+        (``oleo_strut._valve_flow``; test_strut_mr_valve.py checks they agree bit for bit): change both.
+        """
         dp = np.asarray(dp, dtype=float)
         a = self.active_length * _yield_stress(tau_y) / self.gap
         target = np.maximum(np.abs(dp), 2.0 * a)                # plugged elements sit at P = 2a, Q = 0

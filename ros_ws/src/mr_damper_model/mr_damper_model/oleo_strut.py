@@ -70,6 +70,19 @@ plant's integrator) compresses both chambers without time to flow (``dV_1 = (a_2
 ``dP_2 = a_2i dx / C_2``), so the pressures stay consistent with the actual stroke.  The model
 has no cavitation (``P_2`` may go negative in fast rebound), no friction and no fluid inertia,
 like the thesis'.
+
+Compiled step (:meth:`OleoStrut.kernel`, :meth:`OleoStrut.output_kernel`, :mod:`mr_core.kernels`).  The
+numpy step at batch one costs milliseconds (with the MR valve, nested iterative solves of a few dozen numpy
+calls per iteration); the kernel runs the same algorithm per batch element: the same substeps and laws (the
+:func:`kernels.jitable <mr_core.kernels.jitable>` functions below, called by both paths), the same Illinois
+iteration with its tolerance and limit, and for the MR valve a scalar twin (:func:`_valve_flow`) of
+``AnnularValve.flow_rate`` (its Newton iteration, tolerance and plug; numba's cache sees edits to this file
+only, so the twin lives here and ``test_strut_mr_valve.py`` checks it equals ``mr_valve`` bit for bit).  Two
+differences of rounding remain: numpy stops an iteration when every element of the batch has converged, the
+kernel when its own has (one more iteration moves a converged root by less than its tolerance, 1e-12
+relative); and numpy's vectorised ``power`` (the gas law) can differ from the scalar one by an ulp.  Flow
+elements other than the shipped orifice and MR valve have no kernel (``kernel`` returns ``None``; the engine
+steps them with numpy).
 """
 
 from __future__ import annotations
@@ -80,7 +93,9 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from mr_core import kernels
 from mr_core.block import Block, ParameterError, ParamSpec, column, resolve_params
+from mr_damper_model import mr_valve
 from mr_damper_model.mr_valve import AnnularValve
 
 _STRUT = "thesis Sec. 3.3, Fig. 3-3, Table 3-1 (I-23)"
@@ -110,20 +125,36 @@ class Orifice:
         return self.C_d * self.area * np.sqrt(2.0 / self.rho)
 
     def flow(self, dP: Any, tau_y: Any = 0.0) -> np.ndarray:
-        return self.k * np.sign(dP) * np.sqrt(np.abs(dP))
+        return _orifice_flow(dP, self.k)
 
     def pressure_drop(self, Q: Any, tau_y: Any = 0.0) -> np.ndarray:
         return np.sign(Q) * (np.asarray(Q) / self.k) ** 2
 
     def implicit_pressure_drop(self, a: Any, b: Any, tau_y: Any = 0.0) -> np.ndarray:
         """Closed-form root of ``y + a k sign(y) sqrt|y| = b``: ``sqrt|y|`` solves a quadratic."""
-        ak, bb = a * self.k, np.abs(b)
-        u = 2.0 * bb / (ak + np.sqrt(ak * ak + 4.0 * bb))
-        return np.sign(b) * u * u
+        return _orifice_implicit(a, b, self.k)
 
 
-def solve_implicit(element: FlowElement, a: Any, b: Any, tau_y: Any, rtol: float = 1e-12,
-                   maxiter: int = 200) -> np.ndarray:
+@kernels.jitable
+def _orifice_flow(dP, k):
+    """Eq. 3-8 with the flow coefficient ``k`` (:attr:`Orifice.k`)."""
+    return k * np.sign(dP) * np.sqrt(np.abs(dP))
+
+
+@kernels.jitable
+def _orifice_implicit(a, b, k):
+    """:meth:`Orifice.implicit_pressure_drop` with the flow coefficient ``k``."""
+    ak, bb = a * k, np.abs(b)
+    u = 2.0 * bb / (ak + np.sqrt(ak * ak + 4.0 * bb))
+    return np.sign(b) * u * u
+
+
+#: Relative tolerance (on ``|b|``, plus 1e-9 Pa) and iteration limit of :func:`solve_implicit`'s Illinois method.
+_RTOL, _MAXITER, _ATOL = 1e-12, 200, 1e-9
+
+
+def solve_implicit(element: FlowElement, a: Any, b: Any, tau_y: Any, rtol: float = _RTOL,
+                   maxiter: int = _MAXITER) -> np.ndarray:
     """The pressure drop ``y`` (Pa) with ``y + a flow(y, tau_y) = b`` (``a`` > 0 in Pa s/m^3, ``b`` in Pa).
 
     Uses ``element.implicit_pressure_drop`` when it exists; otherwise the Illinois (modified
@@ -138,21 +169,34 @@ def solve_implicit(element: FlowElement, a: Any, b: Any, tau_y: Any, rtol: float
     lo, hi = np.zeros_like(bb), bb.copy()
     g_lo, g_hi = -bb, a * element.flow(bb, tau_y)
     side = np.zeros(bb.shape, dtype=int)
-    tol = rtol * bb + 1e-9
+    tol = rtol * bb + _ATOL
     u = hi.copy()
     for _ in range(maxiter):
-        span = g_hi - g_lo
-        u = np.where(span > 0.0, hi - g_hi * (hi - lo) / np.where(span > 0.0, span, 1.0), hi)
+        u = _false_position(lo, hi, g_lo, g_hi)
         g_u = u + a * element.flow(u, tau_y) - bb
         if np.all(np.abs(g_u) <= tol):
             break
-        up = g_u > 0.0
-        g_lo = np.where(up & (side == 1), 0.5 * g_lo, g_lo)
-        g_hi = np.where(~up & (side == -1), 0.5 * g_hi, g_hi)
-        hi, g_hi = np.where(up, u, hi), np.where(up, g_u, g_hi)
-        lo, g_lo = np.where(up, lo, u), np.where(up, g_lo, g_u)
-        side = np.where(up, 1, -1)
+        lo, hi, g_lo, g_hi, side = _illinois_bracket(u, g_u, lo, hi, g_lo, g_hi, side)
     return np.sign(b) * u
+
+
+@kernels.jitable
+def _false_position(lo, hi, g_lo, g_hi):
+    """The secant point of the bracket ``[lo, hi]`` (its upper end where the residuals do not differ)."""
+    span = g_hi - g_lo
+    return kernels.where(span > 0.0, hi - g_hi * (hi - lo) / kernels.where(span > 0.0, span, 1.0), hi)
+
+
+@kernels.jitable
+def _illinois_bracket(u, g_u, lo, hi, g_lo, g_hi, side):
+    """The bracket after the point ``u`` of residual ``g_u``: ``(lo, hi, g_lo, g_hi, side)``, the residual kept
+    at the end that stays on the same side twice running halved (the Illinois modification)."""
+    up = g_u > 0.0
+    g_lo = kernels.where(np.logical_and(up, side == 1), 0.5 * g_lo, g_lo)
+    g_hi = kernels.where(np.logical_and(np.logical_not(up), side == -1), 0.5 * g_hi, g_hi)
+    hi, g_hi = kernels.where(up, u, hi), kernels.where(up, g_u, g_hi)
+    lo, g_lo = kernels.where(up, lo, u), kernels.where(up, g_lo, g_u)
+    return lo, hi, g_lo, g_hi, kernels.where(up, 1, -1)
 
 
 def _orifice(p: Mapping) -> Orifice:
@@ -213,15 +257,34 @@ def strut_model(params: Mapping[str, Any] | None = None, n: int | None = None) -
 
 def gas_volume(p1: Any, model: StrutModel) -> np.ndarray:
     """Eq. 3-2 inverted: ``v_a = v_a0 (P_a0 / P_1)^(1/m)`` (m^3)."""
-    return model.v_a0 * (model.P_a0 / p1) ** (1.0 / model.m)
+    return _gas_volume(p1, model.P_a0, model.v_a0, model.m)
 
 
 def fluid_compliances(p1: Any, stroke: Any, model: StrutModel) -> tuple[np.ndarray, np.ndarray]:
     """Fluid compliances ``v_1 / beta`` and ``v_2 / beta`` (m^3/Pa) at ``P_1`` and stroke ``x``."""
-    if model.linear:
-        return model.v_10 / model.beta, model.v_20 / model.beta
-    v_1 = model.v_10 + model.v_a0 - (model.a_2o - model.a_2i) * stroke - gas_volume(p1, model)
-    return v_1 / model.beta, (model.v_20 - model.a_2i * stroke) / model.beta
+    return _fluid_compliances(p1, stroke, model.linear, model.P_a0, model.v_a0, model.v_10, model.v_20, model.a_2i,
+                              model.a_2o, model.m, model.beta)
+
+
+@kernels.jitable
+def _gas_volume(p1, P_a0, v_a0, m):
+    """:func:`gas_volume` of the gas data."""
+    return v_a0 * (P_a0 / p1) ** (1.0 / m)
+
+
+@kernels.jitable
+def _gas_compliance(p1, f1, P_a0, v_a0, m):
+    """``C_1 = v_a / (m P_1) + v_1 / beta`` (m^3/Pa), ``f1 = v_1 / beta``."""
+    return _gas_volume(p1, P_a0, v_a0, m) / (m * p1) + f1
+
+
+@kernels.jitable
+def _fluid_compliances(p1, stroke, linear, P_a0, v_a0, v_10, v_20, a_2i, a_2o, m, beta):
+    """:func:`fluid_compliances` of the strut data (``linear``: the ``"linear"`` compressibility)."""
+    if linear:
+        return v_10 / beta, v_20 / beta
+    v_1 = v_10 + v_a0 - (a_2o - a_2i) * stroke - _gas_volume(p1, P_a0, v_a0, m)
+    return v_1 / beta, (v_20 - a_2i * stroke) / beta
 
 
 def strut_rhs(state: Any, stroke: Any, stroke_rate: Any, tau_y: Any, params: StrutModel) -> np.ndarray:
@@ -241,18 +304,51 @@ def gas_step(p1: Any, dvol: Any, f1: Any, model: StrutModel, iterations: int = 2
 
     The gas law is kept exact (Newton from the tangent step); ``f1 = v_1 / beta`` is held.
     """
-    va = gas_volume(p1, model)
-    p = p1 + dvol / (va / (model.m * p1) + f1)
+    return _gas_step(p1, dvol, f1, model.P_a0, model.v_a0, model.m, iterations)
+
+
+@kernels.jitable
+def _gas_step(p1, dvol, f1, P_a0, v_a0, m, iterations):
+    """:func:`gas_step` of the gas data."""
+    va = _gas_volume(p1, P_a0, v_a0, m)
+    p = p1 + dvol / (va / (m * p1) + f1)
     for _ in range(iterations):
-        vp = gas_volume(p, model)
-        p = p - (va - vp + f1 * (p - p1) - dvol) / (vp / (model.m * p) + f1)
+        vp = _gas_volume(p, P_a0, v_a0, m)
+        p = p - (va - vp + f1 * (p - p1) - dvol) / (vp / (m * p) + f1)
     return p
 
 
 def strut_force(state: Any, params: StrutModel) -> np.ndarray:
     """Eq. 3-1: ``F_s = (P_2 - P_1) a_2i + P_1 a_2o`` (N, compression positive)."""
     p1, p2 = state
-    return (p2 - p1) * params.a_2i + p1 * params.a_2o
+    return _strut_force(p1, p2, params.a_2i, params.a_2o)
+
+
+@kernels.jitable
+def _strut_force(p1, p2, a_2i, a_2o):
+    """Eq. 3-1 of the chamber pressures."""
+    return (p2 - p1) * a_2i + p1 * a_2o
+
+
+@kernels.jitable
+def _stroke_jump(p1, p2, dx, f1, c2, P_a0, v_a0, m, a1, a2, iterations):
+    """Chambers after a stroke ``dx`` with no time to flow: ``dV_1 = a1 dx`` into chamber 1, ``dP_2 = a2 dx / C_2``."""
+    return _gas_step(p1, a1 * dx, f1, P_a0, v_a0, m, iterations), p2 + a2 * dx / c2
+
+
+@kernels.jitable
+def _implicit_coefficients(p1, p2, f1, c2, v, dt, P_a0, v_a0, m, a1, a2):
+    """``(a, b)`` of the substep's implicit equation ``y + a Q(y) = b``: ``a = dt (1 / C_1 + 1 / C_2)``,
+    ``b = P_2 - P_1 + dt x' (a2 / C_2 - a1 / C_1)``."""
+    c1 = _gas_compliance(p1, f1, P_a0, v_a0, m)
+    return dt * (1.0 / c1 + 1.0 / c2), p2 - p1 + dt * v * (a2 / c2 - a1 / c1)
+
+
+@kernels.jitable
+def _chambers_after(p1, p2, q, f1, c2, v, dt, P_a0, v_a0, m, a1, a2, iterations):
+    """Chambers at the end of the substep with the flow ``q``: chamber 1 takes ``dt (q + a1 x')`` (exact gas law),
+    ``P_2 += dt (a2 x' - q) / C_2``."""
+    return _gas_step(p1, dt * (q + a1 * v), f1, P_a0, v_a0, m, iterations), p2 + dt * (a2 * v - q) / c2
 
 
 def _area(d_mm: float) -> float:
@@ -317,7 +413,7 @@ class OleoStrut(Block):
 
     def _reset(self, params: dict, n: int) -> dict:
         self._model = strut_model(params, n)
-        self._p1 = column(params["P_a0"], n)
+        self._p1 = np.array(column(params["P_a0"], n), dtype=float)   # own arrays: steps update them in place
         self._p2 = self._p1.copy()
         self._x_end = np.zeros(n)       # stroke predicted for the end of the last step
         self._q = np.zeros(n)
@@ -333,40 +429,175 @@ class OleoStrut(Block):
         """Valve flow ``Q`` (m^3/s, chamber 2 -> 1) over the last substep."""
         return self._q.copy()
 
-    def _at(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _at(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Chamber pressures with the stroke at ``x``: a stroke the strut did not predict (``x - x_end``) has no
-        time to flow, it compresses the chambers; also returns chamber 1's fluid compliance."""
+        time to flow, it compresses the chambers."""
         mdl = self._model
-        a1, a2 = mdl.a_2o - mdl.a_2i, mdl.a_2i
         f1, c2 = fluid_compliances(self._p1, self._x_end, mdl)
-        dx = x - self._x_end
-        return gas_step(self._p1, a1 * dx, f1, mdl), self._p2 + a2 * dx / c2, f1
+        return _stroke_jump(self._p1, self._p2, x - self._x_end, f1, c2, mdl.P_a0, mdl.v_a0, mdl.m,
+                            mdl.a_2o - mdl.a_2i, mdl.a_2i, _GAS_ITERATIONS)
 
     def output(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
         """``F_s(t_k)`` (N): the force of the chamber pressures at ``t_k``."""
         return {"landing/strut_force": strut_force((self._p1, self._p2), self._model)}
 
     def step(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
-        """Advance ``[t, t + h]`` with the stroke rate and yield stress held (no sampled outputs)."""
+        """Advance ``[t, t + h]`` with the stroke rate and yield stress held (no sampled outputs).
+
+        The state arrays are updated in place (the kernels share them)."""
         if not h > 0.0:
             raise ValueError(f"{self.NAME}: step length h = {h!r} s must be > 0")
         mdl, n_sub = self._model, self.params["n_sub"]
         a1, a2 = mdl.a_2o - mdl.a_2i, mdl.a_2i
+        gas = (mdl.P_a0, mdl.v_a0, mdl.m)
         x = np.asarray(inputs["landing/strut_displacement"], dtype=float)
         v = np.asarray(inputs["landing/strut_velocity"], dtype=float)
         tau = np.maximum(np.asarray(inputs["landing/yield_stress_cmd"], dtype=float), 0.0)
-        p1, p2, f1 = self._at(x)
+        p1, p2 = self._at(x)
         dt = h / n_sub
         for j in range(1, n_sub + 1):
             f1, c2 = fluid_compliances(p1, x + v * (j * dt), mdl)
-            c1 = gas_volume(p1, mdl) / (mdl.m * p1) + f1
-            k = dt * (1.0 / c1 + 1.0 / c2)
-            y = solve_implicit(mdl.element, k, p2 - p1 + dt * v * (a2 / c2 - a1 / c1), tau)
+            k, b = _implicit_coefficients(p1, p2, f1, c2, v, dt, *gas, a1, a2)
+            y = solve_implicit(mdl.element, k, b, tau)
             q = mdl.element.flow(y, tau)
-            p1, p2 = gas_step(p1, dt * (q + a1 * v), f1, mdl), p2 + dt * (a2 * v - q) / c2
-        self._p1, self._p2, self._q = p1, p2, q
-        self._x_end = x + v * h
+            p1, p2 = _chambers_after(p1, p2, q, f1, c2, v, dt, *gas, a1, a2, _GAS_ITERATIONS)
+        self._p1[...], self._p2[...], self._q[...] = p1, p2, q
+        self._x_end[...] = x + v * h
         return {}
+
+    def output_kernel(self, h: float) -> kernels.Kernel | None:
+        """The compiled output (:func:`_output_kernel`) on the arrays :meth:`kernel` updates, or ``None`` when the
+        flow element has no kernel."""
+        if self.kernel(h) is None:
+            return None
+        mdl = self._model
+        areas = np.array([np.broadcast_to(mdl.a_2i, (self.n,)), np.broadcast_to(mdl.a_2o, (self.n,))])
+        return kernels.Kernel(_output_kernel, (self._p1, self._p2, areas))
+
+    def kernel(self, h: float) -> kernels.Kernel | None:
+        """The compiled step (:func:`_step_kernel`) over this strut's state, or ``None`` for a flow element other
+        than the :class:`Orifice` and :class:`MRValveElement` (around an :class:`AnnularValve`) of
+        :data:`FLOW_ELEMENTS`."""
+        if not h > 0.0:
+            raise ValueError(f"{self.NAME}: step length h = {h!r} s must be > 0")
+        mdl, n = self._model, self.n
+        element = mdl.element
+        rows = np.zeros((len(_VALVE_ROWS), n))
+        if type(element) is Orifice:
+            kind = _ORIFICE
+            rows[0] = element.k
+        elif type(element) is MRValveElement and type(element.valve) is AnnularValve:
+            kind, valve = _MR_VALVE, element.valve
+            rows[:] = [np.broadcast_to(r, (n,)) for r in (
+                valve.active_length, valve.gap, valve.inactive_length / valve.active_length, valve.circumference,
+                valve.gap ** 3, 12.0 * valve.viscosity * valve.active_length)]
+        else:
+            return None
+        for name in ("_p1", "_p2", "_x_end", "_q"):   # own, contiguous: the kernels update them in place
+            value = getattr(self, name)
+            if not (type(value) is np.ndarray and value.flags.c_contiguous and value.flags.writeable
+                    and value.dtype == np.float64 and value.base is None):
+                setattr(self, name, np.array(value, dtype=float))
+        data = np.array([np.broadcast_to(value, (n,)) for value in (mdl.P_a0, mdl.v_a0, mdl.v_10, mdl.v_20, mdl.a_2i,
+                                                                     mdl.a_2o, mdl.m, mdl.beta, mdl.a_2o - mdl.a_2i)])
+        config = np.array([self.params["n_sub"], kind, mdl.linear, _GAS_ITERATIONS, _MAXITER, mr_valve._MAX_ITER])
+        tolerances = np.array([_RTOL, _ATOL, mr_valve._STEP_TOL])
+        state = (self._p1, self._p2, self._x_end, self._q, data, rows, config, tolerances)
+        return kernels.Kernel(_step_kernel, state)
+
+
+#: Newton iterations of the gas law per chamber-1 update (:func:`gas_step`'s default).
+_GAS_ITERATIONS = 2
+#: Flow elements the kernel knows (``config[1]``) and its rows of element data: the orifice's flow coefficient
+#: in row 0; the MR valve's ``l_a``, ``h``, ``l_i / l_a``, ``b = pi d``, ``h^3``, ``12 mu l_a``.
+_ORIFICE, _MR_VALVE = 0, 1
+_VALVE_ROWS = ("l_a", "h", "ratio", "b", "h3", "r")
+
+
+@kernels.jitable
+def _valve_flow(dp, tau, l_a, gap, ratio, b, h3, r, step_tol, maxiter):
+    """``AnnularValve.flow_rate(dp, tau)`` for one valve (its scalar twin, :mod:`mr_damper_model.mr_valve`):
+    zero below the yield pressure ``2 a``, ``a = l_a tau / h``; else the active drop ``P`` by the monotone
+    Newton iteration of ``P + (l_i / l_a) phi(P) = |dp|`` and the Buckingham flow of ``P``."""
+    a = l_a * tau / gap
+    target = np.maximum(np.abs(dp), 2.0 * a)     # plugged elements sit at P = 2a, Q = 0
+    p, converged = target, False
+    for _ in range(maxiter):
+        u = 2.0 * a / p if p > 0.0 else 0.0
+        s = 1.0 - u
+        f = p + ratio * p * s * s * (1.0 + 0.5 * u) - target
+        step = f / (1.0 + ratio * s * (1.0 + u + u * u))
+        p = np.maximum(p - step, 2.0 * a)
+        if np.abs(step) <= step_tol * p:
+            converged = True
+            break
+    if not converged:
+        raise RuntimeError("valve inverse: Newton iteration did not converge")
+    pa = np.abs(p)                                # buckingham_flow_rate(P)
+    sheared = np.maximum(pa - 2.0 * a, 0.0)
+    phi = sheared * sheared * (pa + a) / (pa * pa) if pa > 0.0 else 0.0
+    return np.sign(dp) * (np.sign(p) * phi * b * h3 / r)
+
+
+@kernels.jitable
+def _valve_implicit(a, rhs, tau, l_a, gap, ratio, b, h3, r, tolerances, config):
+    """:func:`solve_implicit` (Illinois method) for one MR valve."""
+    bb = np.abs(rhs)
+    lo, hi = 0.0, bb
+    g_lo, g_hi = -bb, a * _valve_flow(bb, tau, l_a, gap, ratio, b, h3, r, tolerances[2], config[5])
+    side = 0
+    tol = tolerances[0] * bb + tolerances[1]
+    u = hi
+    for _ in range(config[4]):
+        u = _false_position(lo, hi, g_lo, g_hi)
+        g_u = u + a * _valve_flow(u, tau, l_a, gap, ratio, b, h3, r, tolerances[2], config[5]) - bb
+        if np.abs(g_u) <= tol:
+            break
+        lo, hi, g_lo, g_hi, side = _illinois_bracket(u, g_u, lo, hi, g_lo, g_hi, side)
+    return np.sign(rhs) * u
+
+
+@kernels.kernel
+def _step_kernel(state, inputs, outputs, h):
+    """:meth:`OleoStrut.step` per batch element, with the same functions (compiled by numba)."""
+    p1s, p2s, x_end, qs, data, rows, config, tolerances = state
+    xs, vs, taus = inputs
+    n_sub, kind, linear, gas_iter = config[0], config[1], config[2] != 0, config[3]
+    dt = h / n_sub
+    for i in range(p1s.size):
+        P_a0, v_a0, v_10, v_20, a_2i, a_2o, m, beta = (data[0, i], data[1, i], data[2, i], data[3, i], data[4, i],
+                                                       data[5, i], data[6, i], data[7, i])
+        a1, a2 = data[8, i], a_2i
+        x, v, tau = xs[i], vs[i], np.maximum(taus[i], 0.0)
+        if kind == _MR_VALVE and not np.isfinite(tau):
+            raise ValueError("the yield stress tau_y must be finite and >= 0 Pa")
+        p1, p2 = p1s[i], p2s[i]
+        f1, c2 = _fluid_compliances(p1, x_end[i], linear, P_a0, v_a0, v_10, v_20, a_2i, a_2o, m, beta)
+        p1, p2 = _stroke_jump(p1, p2, x - x_end[i], f1, c2, P_a0, v_a0, m, a1, a2, gas_iter)
+        q = 0.0
+        for j in range(1, n_sub + 1):
+            f1, c2 = _fluid_compliances(p1, x + v * (j * dt), linear, P_a0, v_a0, v_10, v_20, a_2i, a_2o, m, beta)
+            k, b = _implicit_coefficients(p1, p2, f1, c2, v, dt, P_a0, v_a0, m, a1, a2)
+            if kind == _ORIFICE:
+                y = _orifice_implicit(k, b, rows[0, i])
+                q = _orifice_flow(y, rows[0, i])
+            else:
+                y = _valve_implicit(k, b, tau, rows[0, i], rows[1, i], rows[2, i], rows[3, i], rows[4, i],
+                                    rows[5, i], tolerances, config)
+                q = _valve_flow(y, tau, rows[0, i], rows[1, i], rows[2, i], rows[3, i], rows[4, i], rows[5, i],
+                                tolerances[2], config[5])
+            p1, p2 = _chambers_after(p1, p2, q, f1, c2, v, dt, P_a0, v_a0, m, a1, a2, gas_iter)
+        p1s[i], p2s[i], qs[i] = p1, p2, q
+        x_end[i] = x + v * h
+
+
+@kernels.kernel
+def _output_kernel(state, inputs, outputs, h):
+    """:meth:`OleoStrut.output` per batch element: Eq. 3-1 of the chamber pressures (compiled by numba)."""
+    p1s, p2s, areas = state
+    out = outputs[0]
+    for i in range(out.size):
+        out[i] = _strut_force(p1s[i], p2s[i], areas[0, i], areas[1, i])
 
 
 #: Parameter sets of :class:`OleoStrut`.  Values not printed in the thesis are marked "assumed".

@@ -8,6 +8,7 @@ from scipy.integrate import solve_ivp
 
 from mr_core.block import ParameterError
 from mr_damper_model.oleo_strut import (
+    FLOW_ELEMENTS,
     STRUT_PRESETS,
     OleoStrut,
     Orifice,
@@ -200,3 +201,16 @@ def test_bad_params_raise(bad):
         OleoStrut().reset({**I23, **bad})
     with pytest.raises(ParameterError):
         strut_model({**I23, **bad})
+
+
+def test_kernel_for_the_shipped_flow_elements_only(monkeypatch):
+    """The compiled step covers the orifice and the MR valve (tests/test_kernel_contract.py compares it with
+    ``step``); a strut with any other flow element has none and steps with numpy."""
+    for element in FLOW_ELEMENTS:
+        strut = OleoStrut()
+        strut.reset({**I23, "flow_element": element})
+        assert strut.kernel(1e-4) is not None and strut.output_kernel(1e-4) is not None
+    monkeypatch.setitem(FLOW_ELEMENTS, "orifice", lambda p: BinghamSlit())
+    strut = OleoStrut()
+    strut.reset(I23)
+    assert strut.kernel(1e-4) is None and strut.output_kernel(1e-4) is None

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
+from mr_damper_model import mr_valve
 from mr_damper_model.mr_valve import AnnularValve
-from mr_damper_model.oleo_strut import MR_VALVE_PRESETS, STRUT_PRESETS, MRValveElement, strut_model
+from mr_damper_model.oleo_strut import MR_VALVE_PRESETS, STRUT_PRESETS, MRValveElement, _valve_flow, strut_model
 
 
 def test_mr_valve_element_is_the_buckingham_valve():
@@ -51,3 +52,20 @@ def test_ch4_prototype_quasi_steady_drop_is_eq_3_6(tau_y):
         active = max(r.real for r in roots if abs(r.imag) < 1e-6 * abs(r) and r.real >= 2.0 * a)
         expected = active + 12.0 * mu * l_i * q / (b * h ** 3)
         assert valve.pressure_drop(np.array([q]), tau_y)[0] == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize("preset", ["i23", "ch4_prototype"])
+def test_kernel_valve_law_is_the_valve_bit_for_bit(preset):
+    """The strut kernel's scalar twin of ``AnnularValve.flow_rate`` (kept in oleo_strut.py, where numba's cache
+    sees it) gives the valve's flow exactly: same Newton iteration, tolerance and plug; here in Python, compiled in
+    tests/test_kernel_contract.py."""
+    valve = strut_model({**STRUT_PRESETS[preset], "flow_element": "mr_valve"}, 1).element.valve
+    consts = (valve.active_length[0], valve.gap[0], (valve.inactive_length / valve.active_length)[0],
+              valve.circumference[0], (valve.gap ** 3)[0], (12.0 * valve.viscosity * valve.active_length)[0])
+    for tau in (0.0, 1.0, 6e3, 55e3):
+        p_yield = float(valve.yield_pressure(tau)[0])
+        mags = np.concatenate([np.geomspace(1e-3, 5e7, 60), p_yield * np.array([0.5, 0.999999, 1.0, 1.000001, 2.0])])
+        for dp in np.concatenate([[0.0], mags, -mags]):
+            want = valve.flow_rate(np.array([dp]), tau)[0]
+            got = _valve_flow(dp, tau, *consts, mr_valve._STEP_TOL, mr_valve._MAX_ITER)
+            assert got == want or (np.isnan(got) and np.isnan(want)), (tau, dp, got, want)

@@ -16,9 +16,16 @@ it.  :func:`simulate` is :func:`build_blocks` then :func:`run`; a caller that wa
 own state while the run goes (e.g. the drop tool's pressures) calls the two itself.
 
 When every block has a compiled kernel (:mod:`mr_core.kernels`, numba) the same loop runs
-compiled (:mod:`mr_sim.compiled_loop`), tens of times faster at small batches; ``backend =
-"numpy"`` forces the Python loop (it is also used with ``observe`` and for blocks without
-kernels).  Both give the same numbers to rounding (tests/test_kernels.py, tests/test_kernel_contract.py).
+compiled (:mod:`mr_sim.compiled_loop`), tens of times faster at small batches.  Otherwise -- a block
+without a kernel, an ``observe`` callback, or a pacer that can end the run (``finished``, e.g. the
+drop test) -- the Python loop runs, and it fires every block that has kernels through them (its output
+kernel for ``output``, its step kernel for ``step``, on float64 contiguous ``(n,)`` arrays as the compiled
+loop and the nodes call kernels) and the others through numpy; the blocks' state arrays are shared with
+their kernels, so what the blocks expose (e.g. the strut's pressures to an observer) is current.
+``backend = "numpy"`` (or kernels disabled, ``MRS_NUMBA=0``) runs the Python loop on every block's numpy
+``output`` and ``step``.  ``SimResult.backend`` names the loop ("compiled" or "numpy", the Python one) and
+``SimResult.kernel_nodes`` the nodes the Python loop fired through their kernels.  All give the same
+numbers to rounding (tests/test_kernels.py, tests/test_kernel_contract.py).
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mr_core import kernels as mr_kernels
 from mr_core import topics
 from mr_core.block import Block, ParameterError, as_batch, batch_size
 from mr_sim import compiled_loop
@@ -42,8 +50,9 @@ class SimResult:
     h: float
     metrics: dict
     series: dict[str, np.ndarray] = field(default_factory=dict)
-    backend: str = "numpy"  # the loop that ran: "compiled" (numba kernels) or "numpy"
+    backend: str = "numpy"  # the loop that ran: "compiled" (numba kernels) or "numpy" (the Python loop)
     schedule: Schedule | None = None  # the exchange schedule the run used
+    kernel_nodes: tuple[str, ...] = ()  # nodes the Python loop fired through their compiled kernels
 
     def frames(self, graph: GraphLike) -> dict[str, str]:
         """frame_id of each stamped topic: the node that publishes it."""
@@ -115,23 +124,58 @@ def run(graph: GraphLike, blocks: dict[str, Block], bus: dict, n: int, keep: Ite
     kernels = None
     if backend == "auto" and observe is None and not hasattr(pacer, "finished"):
         kernels = compiled_loop.kernels_of(blocks, schedule, h)
+    calls = {}
     if kernels is not None:
         series = compiled_loop.run(blocks, schedule, kernels, bus, n, steps, h, metrics, names, progress)
     else:
-        steps, series = _python_loop(blocks, schedule, bus, n, steps, h, metrics, names, pacer, progress, observe)
+        if backend == "auto" and mr_kernels.ENABLED:
+            calls = {name: c for name, c in ((name, _kernel_calls(b, h, n)) for name, b in blocks.items()) if c}
+        steps, series = _python_loop(blocks, schedule, bus, n, steps, h, metrics, names, pacer, progress, observe,
+                                     calls)
     if keep == "all":
         series[topics.CLOCK_TOPIC] = np.arange(steps + 1) * h
     if n == 1:
         series = {t: v.reshape(-1) for t, v in series.items()}
     return SimResult(steps=steps, h=h, metrics=metrics.result(), series=series,
-                     backend="numpy" if kernels is None else "compiled", schedule=schedule)
+                     backend="numpy" if kernels is None else "compiled", schedule=schedule, kernel_nodes=tuple(calls))
 
 
-def _python_loop(blocks, schedule, bus, n, steps, h, metrics, names, pacer, progress, observe):
-    """The numpy loop of :func:`simulate`: returns the steps taken and the histories of ``names``.
+def _kernel_calls(block: Block, h: float, n: int) -> tuple[Callable, Callable] | None:
+    """``(output, step)`` of ``block`` through its compiled kernels, as the Python loop calls a block's own, or
+    ``None`` if it lacks one it needs.
+
+    Inputs are copied into float64 contiguous ``(n,)`` arrays and every call writes fresh output arrays (the
+    bus of step k stays as it was while the others read it), as the compiled loop and the nodes call kernels:
+    the output kernel writes the feedthrough outputs, the step kernel the sampled ones.
+    """
+    step_kernel = block.kernel(h)
+    output_kernel = block.output_kernel(h) if block.feedthrough else None
+    if step_kernel is None or (block.feedthrough and output_kernel is None):
+        return None
+    ins = tuple(np.zeros(n) for _ in block.INPUTS)
+    pairs = tuple(zip(ins, block.INPUTS))
+    sampled = tuple(t for t in block.OUTPUTS if t not in block.feedthrough)
+
+    def fire(kernel, topics_out):
+        fn, state = kernel.fn.compiled, kernel.state
+
+        def call(inputs: dict, h: float) -> dict:
+            for arr, t in pairs:
+                arr[:] = inputs[t]
+            outs = tuple(np.empty(n) for _ in topics_out)
+            fn(state, ins, outs, h)
+            return dict(zip(topics_out, outs))
+        return call
+    return (fire(output_kernel, block.feedthrough) if output_kernel is not None else block.output,
+            fire(step_kernel, sampled))
+
+
+def _python_loop(blocks, schedule, bus, n, steps, h, metrics, names, pacer, progress, observe, calls):
+    """The Python loop of :func:`simulate`: returns the steps taken and the histories of ``names``.
 
     ``bus`` holds the samples of step k; ``held`` the samples of step k-1 of the topics that hold a token
-    (at step 0 their publishers' outputs at rest), which their readers get instead.
+    (at step 0 their publishers' outputs at rest), which their readers get instead.  ``calls`` maps nodes to
+    their compiled ``(output, step)`` (:func:`_kernel_calls`); the other blocks fire through numpy.
     """
     series = {t: np.empty((steps + 1, n)) for t in names}
     bus = dict(bus)
@@ -139,15 +183,19 @@ def _python_loop(blocks, schedule, bus, n, steps, h, metrics, names, pacer, prog
 
     def sources(name):
         delayed = set(schedule.delayed_inputs(name))
-        return blocks[name], [(t, held if t in delayed else bus) for t in blocks[name].INPUTS]
+        output, step = calls.get(name, (blocks[name].output, blocks[name].step))
+        return output, step, [(t, held if t in delayed else bus) for t in blocks[name].INPUTS]
 
-    evaluations = [(*sources(name), outs) for name, outs in schedule.order]
-    stepping = [sources(name) for name in schedule.nodes]
+    evaluations = []
+    for name, outs in schedule.order:
+        output, _, wires = sources(name)
+        evaluations.append((output, wires, outs))
+    stepping = [sources(name)[1:] for name in schedule.nodes]
     every = max(1, steps // 100)
     for k in range(steps + 1):
         last = k == steps or getattr(pacer, "finished", False)  # duration reached, or the plant ended the run
-        for block, wires, outs in evaluations:
-            out = block.output({t: src[t] for t, src in wires}, h)
+        for output, wires, outs in evaluations:
+            out = output({t: src[t] for t, src in wires}, h)
             bus.update({t: as_batch(out[t], n) for t in outs})
         for t in names:
             series[t][k] = bus[t]
@@ -159,8 +207,8 @@ def _python_loop(blocks, schedule, bus, n, steps, h, metrics, names, pacer, prog
             series = {t: v[: k + 1] for t, v in series.items()}
             break
         new = {}
-        for block, wires in stepping:
-            new.update(block.step({t: src[t] for t, src in wires}, h))
+        for step, wires in stepping:
+            new.update(step({t: src[t] for t, src in wires}, h))
         held.update({t: bus[t] for t in held})
         bus.update({t: as_batch(v, n) for t, v in new.items()})
         if progress and (k + 1) % every == 0:
