@@ -18,7 +18,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'drop_test_node = landing_impact.drop_test_node:main'
+            'drop_test_node = landing_impact.drop_test_node:main',
+            'test_machine_node = landing_impact.test_machine_node:main'
         ],
     },
 )

@@ -19,7 +19,8 @@ setup(
     entry_points={
         'console_scripts': [
             'mr_damper_node = mr_damper_model.damper_node:main',
-            'strut_node = mr_damper_model.strut_node:main'
+            'strut_node = mr_damper_model.strut_node:main',
+            'valve_field_node = mr_damper_model.valve_field_node:main'
         ],
     },
 )

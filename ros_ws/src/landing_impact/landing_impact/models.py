@@ -10,8 +10,10 @@ Registry convention (the same in every package's ``models.py``; :mod:`mr_bringup
 """
 
 from landing_impact.drop_test import DropTest
+from landing_impact.test_machine import TestMachine
 from mr_core.block import Block, ParamSpec
 
-MODELS: dict[str, dict[str, type[Block]]] = {"drop_test": {"drop_test": DropTest}}
+MODELS: dict[str, dict[str, type[Block]]] = {"drop_test": {"drop_test": DropTest},
+                                              "test_machine": {"instron": TestMachine}}
 
 NODE_PARAMS: dict[str, tuple[ParamSpec, ...]] = {}

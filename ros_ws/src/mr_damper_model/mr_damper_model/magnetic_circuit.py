@@ -174,9 +174,8 @@ class StageGeometry:
     @property
     def steel_path_length(self) -> np.ndarray:
         """Flux path length L_s in the steel of one stage (module docstring)."""
-        radial = self.core_radius / 2.0 + self.coil_width
-        return (2.0 * (self.stage_length - self.flange_height) + 2.0 * radial
-                + 0.5 * self.packaging.outer_diameter - self.gap_inner_radius - self.gap)
+        return steel_path_length(self.stage_length, self.core_radius, self.flange_height, self.coil_width, self.gap,
+                                 self.packaging.outer_diameter)
 
     @property
     def wire_length(self) -> np.ndarray:
@@ -202,6 +201,12 @@ class StageGeometry:
         return AnnularValve(gap=self.gap, mean_diameter=self.mean_diameter,
                             active_length=self.stages * self.active_length,
                             inactive_length=self.stages * self.coil_height, viscosity=viscosity)
+
+
+def steel_path_length(length, core_radius, flange_height, coil_width, gap, outer_diameter):
+    """``L_s = 2 (l - t_b) + 2 (t_a / 2 + w_c) + (D_p / 2 - t_a - w_c - h)`` (m), the module docstring's path."""
+    return (2.0 * (length - flange_height) + 2.0 * (0.5 * core_radius + coil_width)
+            + 0.5 * outer_diameter - core_radius - coil_width - gap)
 
 
 def stage_geometry(packaging: Packaging, stages, wraps, gap) -> StageGeometry:

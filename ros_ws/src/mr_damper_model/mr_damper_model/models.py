@@ -15,12 +15,14 @@ from mr_damper_model.carrera_damper import CarreraDamper
 from mr_damper_model.dynamic_damper import MRDamper
 from mr_damper_model.ideal_actuator import IdealActuator
 from mr_damper_model.oleo_strut import OleoStrut
+from mr_damper_model.valve_field import ValveField
 from mr_damper_model.viscous_damper import ViscousDamper
 
 MODELS: dict[str, dict[str, type[Block]]] = {
     "damper": {"mr_dynamic": MRDamper, "mr_carrera": CarreraDamper, "viscous": ViscousDamper,
                "ideal_actuator": IdealActuator},
     "strut": {"oleo_strut": OleoStrut},
+    "valve_field": {"carlson": ValveField},
 }
 
 #: The damper node's command watchdog (realtime mode, DESIGN 7).

@@ -71,6 +71,17 @@ plant's integrator) compresses both chambers without time to flow (``dV_1 = (a_2
 has no cavitation (``P_2`` may go negative in fast rebound), no friction and no fluid inertia,
 like the thesis'.
 
+Seal friction (Sec. 4.5.3, Fig. 4-12).  The force may carry a friction term that the pressures do not::
+
+    F = F_s + F_f tanh(x' / v_f)                                          [N]
+
+``F_f`` (``seal_friction``) is the Coulomb friction of the rod and piston-head seals, smoothed over
+the velocity ``v_f`` (``friction_velocity``) so that it passes zero continuously; ``x'`` is the stroke
+rate of the last step (the force stays a state).  The thesis measured it "fairly significant",
+decreasing with velocity and higher at full compression, and models pressures to eliminate it (0, the
+default, in every Ch. 3 and Ch. 4 model); a test machine's load cell sees it, its pressure transducers
+do not.
+
 Compiled step (:meth:`OleoStrut.kernel`, :meth:`OleoStrut.output_kernel`, :mod:`mr_core.kernels`).  The
 numpy step at batch one costs milliseconds (with the MR valve, nested iterative solves of a few dozen numpy
 calls per iteration); the kernel runs the same algorithm per batch element: the same substeps and laws (the
@@ -351,6 +362,12 @@ def _chambers_after(p1, p2, q, f1, c2, v, dt, P_a0, v_a0, m, a1, a2, iterations)
     return _gas_step(p1, dt * (q + a1 * v), f1, P_a0, v_a0, m, iterations), p2 + dt * (a2 * v - q) / c2
 
 
+@kernels.jitable
+def _seal_friction(v, F_f, v_f):
+    """Seal friction ``F_f tanh(x' / v_f)`` (N, with the stroke rate: it resists the motion)."""
+    return F_f * np.tanh(v / v_f)
+
+
 def _area(d_mm: float) -> float:
     return 0.25 * np.pi * (d_mm * 1e-3) ** 2
 
@@ -360,18 +377,21 @@ class OleoStrut(Block):
 
     Inputs: ``landing/strut_displacement`` x (m) and ``landing/strut_velocity`` x' (m/s), both
     compression positive, and ``landing/yield_stress_cmd`` tau_y (Pa, for an MR valve; clipped
-    at 0).  Output: ``landing/strut_force`` F_s (N, compression positive).  The stroke starts at
+    at 0).  Outputs: ``landing/strut_force`` F_s (N, compression positive, with the seal friction)
+    and the two pressures the Ch. 4 prototype measures, ``landing/pressure_fluid`` P_2 (the non-gas
+    side of the piston) and ``landing/pressure_gas`` P_1 (absolute, Pa).  The stroke starts at
     full extension, x = 0, with both chambers at ``P_a0``, so ``F_s(t0) = P_a0 a_2o``.
     """
 
     NAME = "oleo_strut"
     INPUTS = ("landing/strut_displacement", "landing/strut_velocity", "landing/yield_stress_cmd")
-    OUTPUTS = ("landing/strut_force",)
+    OUTPUTS = ("landing/strut_force", "landing/pressure_fluid", "landing/pressure_gas")
     #: Direct-feedthrough on no input of the same instant (DESIGN 4): the force at t_k is that of the chamber
-    #: pressures at t_k, a state; a stroke the strut did not predict compresses the chambers at the start of the
-    #: step (:meth:`_at`), as in :class:`mr_damper_model.dynamic_damper.MRDamper`.
+    #: pressures at t_k, a state (the friction that of the last step's rate); a stroke the strut did not predict
+    #: compresses the chambers at the start of the step (:meth:`_at`), as in
+    #: :class:`mr_damper_model.dynamic_damper.MRDamper`.
     FEEDTHROUGH = OUTPUTS
-    DEPENDS = {"landing/strut_force": ()}
+    DEPENDS = {name: () for name in OUTPUTS}
     PARAMS = (
         ParamSpec("flow_element", "orifice", "valve between the chambers: 'orifice' = Eq. 3-8 (passive strut, "
                   "Sec. 3.3.2), 'mr_valve' = the flow-mode MR valve (Sec. 3.3.1, Eqs. 3-6/3-7)",
@@ -407,6 +427,10 @@ class OleoStrut(Block):
                   0.0, 1.0),
         ParamSpec("viscosity", 0.1, "MR fluid plastic viscosity: AD57 0.1 Pa s (Table 3-2), 0.14 identified (Ch. 4)",
                   "Pa s", 1.0e-4, 10.0),
+        ParamSpec("seal_friction", 0.0, "Coulomb seal friction F_f in the force, not in the pressures (Sec. 4.5.3, "
+                  "Fig. 4-12; 0 in the thesis' models)", "N", 0.0, 1.0e5),
+        ParamSpec("friction_velocity", 5e-3, "velocity v_f over which the seal friction F_f tanh(x'/v_f) changes sign",
+                  "m/s", 1.0e-6, 1.0),
         ParamSpec("n_sub", 10, "linearly implicit Euler substeps per exchange step", "", 1, 10000, kind="int",
                   batchable=False),
     )
@@ -417,7 +441,15 @@ class OleoStrut(Block):
         self._p2 = self._p1.copy()
         self._x_end = np.zeros(n)       # stroke predicted for the end of the last step
         self._q = np.zeros(n)
-        return {"landing/strut_force": strut_force((self._p1, self._p2), self._model)}
+        self._v = np.zeros(n)           # stroke rate of the last step (seal friction)
+        self._friction = (column(params["seal_friction"], n), column(params["friction_velocity"], n))
+        return self._outputs()
+
+    def _outputs(self) -> dict:
+        """Force (Eq. 3-1 and the seal friction) and the two pressures of the current state."""
+        friction = _seal_friction(self._v, *self._friction)
+        return {"landing/strut_force": strut_force((self._p1, self._p2), self._model) + friction,
+                "landing/pressure_fluid": self._p2.copy(), "landing/pressure_gas": self._p1.copy()}
 
     @property
     def pressures(self) -> tuple[np.ndarray, np.ndarray]:
@@ -438,8 +470,8 @@ class OleoStrut(Block):
                             mdl.a_2o - mdl.a_2i, mdl.a_2i, _GAS_ITERATIONS)
 
     def output(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
-        """``F_s(t_k)`` (N): the force of the chamber pressures at ``t_k``."""
-        return {"landing/strut_force": strut_force((self._p1, self._p2), self._model)}
+        """``F(t_k)`` (N) and ``P_2``, ``P_1`` (Pa): the force and pressures of the chambers at ``t_k``."""
+        return self._outputs()
 
     def step(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
         """Advance ``[t, t + h]`` with the stroke rate and yield stress held (no sampled outputs).
@@ -463,6 +495,7 @@ class OleoStrut(Block):
             p1, p2 = _chambers_after(p1, p2, q, f1, c2, v, dt, *gas, a1, a2, _GAS_ITERATIONS)
         self._p1[...], self._p2[...], self._q[...] = p1, p2, q
         self._x_end[...] = x + v * h
+        self._v[...] = v
         return {}
 
     def output_kernel(self, h: float) -> kernels.Kernel | None:
@@ -471,8 +504,8 @@ class OleoStrut(Block):
         if self.kernel(h) is None:
             return None
         mdl = self._model
-        areas = np.array([np.broadcast_to(mdl.a_2i, (self.n,)), np.broadcast_to(mdl.a_2o, (self.n,))])
-        return kernels.Kernel(_output_kernel, (self._p1, self._p2, areas))
+        data = np.array([np.broadcast_to(value, (self.n,)) for value in (mdl.a_2i, mdl.a_2o, *self._friction)])
+        return kernels.Kernel(_output_kernel, (self._p1, self._p2, self._v, data))
 
     def kernel(self, h: float) -> kernels.Kernel | None:
         """The compiled step (:func:`_step_kernel`) over this strut's state, or ``None`` for a flow element other
@@ -493,7 +526,7 @@ class OleoStrut(Block):
                 valve.gap ** 3, 12.0 * valve.viscosity * valve.active_length)]
         else:
             return None
-        for name in ("_p1", "_p2", "_x_end", "_q"):   # own, contiguous: the kernels update them in place
+        for name in ("_p1", "_p2", "_x_end", "_q", "_v"):   # own, contiguous: the kernels update them in place
             value = getattr(self, name)
             if not (type(value) is np.ndarray and value.flags.c_contiguous and value.flags.writeable
                     and value.dtype == np.float64 and value.base is None):
@@ -502,7 +535,7 @@ class OleoStrut(Block):
                                                                      mdl.a_2o, mdl.m, mdl.beta, mdl.a_2o - mdl.a_2i)])
         config = np.array([self.params["n_sub"], kind, mdl.linear, _GAS_ITERATIONS, _MAXITER, mr_valve._MAX_ITER])
         tolerances = np.array([_RTOL, _ATOL, mr_valve._STEP_TOL])
-        state = (self._p1, self._p2, self._x_end, self._q, data, rows, config, tolerances)
+        state = (self._p1, self._p2, self._x_end, self._q, self._v, data, rows, config, tolerances)
         return kernels.Kernel(_step_kernel, state)
 
 
@@ -560,44 +593,94 @@ def _valve_implicit(a, rhs, tau, l_a, gap, ratio, b, h3, r, tolerances, config):
 @kernels.kernel
 def _step_kernel(state, inputs, outputs, h):
     """:meth:`OleoStrut.step` per batch element, with the same functions (compiled by numba)."""
-    p1s, p2s, x_end, qs, data, rows, config, tolerances = state
     xs, vs, taus = inputs
+    for i in range(xs.size):
+        _step_element(state, i, xs[i], vs[i], taus[i], h)
+
+
+@kernels.jitable
+def _step_element(state, i, x, v, tau, h):
+    """:meth:`OleoStrut.step` of batch element ``i`` (kernels only): stroke ``x``, rate ``v``, yield stress ``tau``."""
+    p1s, p2s, x_end, qs, vs_end, data, rows, config, tolerances = state
     n_sub, kind, linear, gas_iter = config[0], config[1], config[2] != 0, config[3]
     dt = h / n_sub
-    for i in range(p1s.size):
-        P_a0, v_a0, v_10, v_20, a_2i, a_2o, m, beta = (data[0, i], data[1, i], data[2, i], data[3, i], data[4, i],
-                                                       data[5, i], data[6, i], data[7, i])
-        a1, a2 = data[8, i], a_2i
-        x, v, tau = xs[i], vs[i], np.maximum(taus[i], 0.0)
-        if kind == _MR_VALVE and not np.isfinite(tau):
-            raise ValueError("the yield stress tau_y must be finite and >= 0 Pa")
-        p1, p2 = p1s[i], p2s[i]
-        f1, c2 = _fluid_compliances(p1, x_end[i], linear, P_a0, v_a0, v_10, v_20, a_2i, a_2o, m, beta)
-        p1, p2 = _stroke_jump(p1, p2, x - x_end[i], f1, c2, P_a0, v_a0, m, a1, a2, gas_iter)
-        q = 0.0
-        for j in range(1, n_sub + 1):
-            f1, c2 = _fluid_compliances(p1, x + v * (j * dt), linear, P_a0, v_a0, v_10, v_20, a_2i, a_2o, m, beta)
-            k, b = _implicit_coefficients(p1, p2, f1, c2, v, dt, P_a0, v_a0, m, a1, a2)
-            if kind == _ORIFICE:
-                y = _orifice_implicit(k, b, rows[0, i])
-                q = _orifice_flow(y, rows[0, i])
-            else:
-                y = _valve_implicit(k, b, tau, rows[0, i], rows[1, i], rows[2, i], rows[3, i], rows[4, i],
-                                    rows[5, i], tolerances, config)
-                q = _valve_flow(y, tau, rows[0, i], rows[1, i], rows[2, i], rows[3, i], rows[4, i], rows[5, i],
-                                tolerances[2], config[5])
-            p1, p2 = _chambers_after(p1, p2, q, f1, c2, v, dt, P_a0, v_a0, m, a1, a2, gas_iter)
-        p1s[i], p2s[i], qs[i] = p1, p2, q
-        x_end[i] = x + v * h
+    P_a0, v_a0, v_10, v_20, a_2i, a_2o, m, beta = (data[0, i], data[1, i], data[2, i], data[3, i], data[4, i],
+                                                   data[5, i], data[6, i], data[7, i])
+    a1, a2 = data[8, i], a_2i
+    tau = np.maximum(tau, 0.0)
+    if kind == _MR_VALVE and not np.isfinite(tau):
+        raise ValueError("the yield stress tau_y must be finite and >= 0 Pa")
+    p1, p2 = p1s[i], p2s[i]
+    f1, c2 = _fluid_compliances(p1, x_end[i], linear, P_a0, v_a0, v_10, v_20, a_2i, a_2o, m, beta)
+    p1, p2 = _stroke_jump(p1, p2, x - x_end[i], f1, c2, P_a0, v_a0, m, a1, a2, gas_iter)
+    q = 0.0
+    for j in range(1, n_sub + 1):
+        f1, c2 = _fluid_compliances(p1, x + v * (j * dt), linear, P_a0, v_a0, v_10, v_20, a_2i, a_2o, m, beta)
+        k, b = _implicit_coefficients(p1, p2, f1, c2, v, dt, P_a0, v_a0, m, a1, a2)
+        if kind == _ORIFICE:
+            y = _orifice_implicit(k, b, rows[0, i])
+            q = _orifice_flow(y, rows[0, i])
+        else:
+            y = _valve_implicit(k, b, tau, rows[0, i], rows[1, i], rows[2, i], rows[3, i], rows[4, i],
+                                rows[5, i], tolerances, config)
+            q = _valve_flow(y, tau, rows[0, i], rows[1, i], rows[2, i], rows[3, i], rows[4, i], rows[5, i],
+                            tolerances[2], config[5])
+        p1, p2 = _chambers_after(p1, p2, q, f1, c2, v, dt, P_a0, v_a0, m, a1, a2, gas_iter)
+    p1s[i], p2s[i], qs[i] = p1, p2, q
+    x_end[i] = x + v * h
+    vs_end[i] = v
 
 
 @kernels.kernel
 def _output_kernel(state, inputs, outputs, h):
-    """:meth:`OleoStrut.output` per batch element: Eq. 3-1 of the chamber pressures (compiled by numba)."""
-    p1s, p2s, areas = state
-    out = outputs[0]
-    for i in range(out.size):
-        out[i] = _strut_force(p1s[i], p2s[i], areas[0, i], areas[1, i])
+    """:meth:`OleoStrut.output` per batch element: Eq. 3-1 of the chamber pressures with the seal friction, and the
+    pressures (compiled by numba)."""
+    force, fluid, gas = outputs
+    for i in range(force.size):
+        force[i], fluid[i], gas[i] = _output_element(state, i)
+
+
+@kernels.jitable
+def _output_element(state, i):
+    """``(F, P_2, P_1)`` of batch element ``i`` (kernels only)."""
+    p1s, p2s, vs, data = state
+    force = _strut_force(p1s[i], p2s[i], data[0, i], data[1, i]) + _seal_friction(vs[i], data[2, i], data[3, i])
+    return force, p2s[i], p1s[i]
+
+
+@kernels.kernel
+def _replay_kernel(step_state, output_state, xs, vs, taus, h, forces, fluid, gas):
+    """:func:`replay`: the outputs at ``t_k`` and the step over ``[t_k, t_k + h]`` for every sample ``k`` (rows)."""
+    for k in range(xs.shape[0]):
+        for i in range(xs.shape[1]):
+            forces[k, i], fluid[k, i], gas[k, i] = _output_element(output_state, i)
+            _step_element(step_state, i, xs[k, i], vs[k, i], taus[k, i], h)
+
+
+def replay(strut: OleoStrut, stroke, rate, yield_stress, h: float) -> dict[str, np.ndarray]:
+    """Re-simulate a recorded test: the strut's outputs for the stroke ``x_k``, rate ``x'_k`` and yield stress
+    ``tau_k`` (Pa) of every sample ``k`` (arrays ``(N,)`` or ``(N, n)`` for the strut's batch of ``n``).
+
+    The strut must be freshly :meth:`~OleoStrut.reset`; sample ``k`` of each output is the one the strut publishes
+    at ``t_k = k h`` (before its step with the inputs of ``t_k``), exactly as in a lockstep graph.  With its
+    compiled kernels the whole record is one call (about 25 us per step of the MR valve at 10 substeps); without
+    them (no numba, or a flow element without a kernel) the numpy step runs sample by sample.
+    Returns ``{topic: (N, n) array}`` of the three outputs.
+    """
+    shape = (np.shape(stroke)[0], strut.n)
+    x, v, tau = (np.ascontiguousarray(np.broadcast_to(np.reshape(a, (shape[0], -1)), shape), dtype=float)
+                 for a in (stroke, rate, yield_stress))
+    out = {t: np.empty(shape) for t in strut.OUTPUTS}
+    step, output = strut.kernel(h), strut.output_kernel(h)
+    if kernels.ENABLED and step is not None:
+        _replay_kernel.compiled(step.state, output.state, x, v, tau, h, *out.values())
+        return out
+    for k in range(shape[0]):
+        for topic, value in strut.output({}, h).items():
+            out[topic][k] = value
+        strut.step({"landing/strut_displacement": x[k], "landing/strut_velocity": v[k],
+                    "landing/yield_stress_cmd": tau[k]}, h)
+    return out
 
 
 #: Parameter sets of :class:`OleoStrut`.  Values not printed in the thesis are marked "assumed".
