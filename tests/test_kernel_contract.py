@@ -49,7 +49,7 @@ SCALES = {"damper/displacement": 0.02, "damper/velocity": 1.0, "damper/current_c
 #: Blocks the registries must expose with a kernel (more are picked up as they appear).
 EXPECTED = {"Controller", "MRDamper", "ViscousDamper", "IdealActuator", "QuarterCar", "MassIsolator",
             "MassIsolatorCh6", "PsdRoad", "FilteredNoise", "CsvReplay", "OleoStrut", "DropTest",
-            "YieldStressController", "CarreraDamper"}
+            "YieldStressController", "CarreraDamper", "ValveField"}
 #: Further modes of blocks whose kind depends on a numeric parameter: each is checked with every string mode.
 EXTRA_MODES = {Controller: ({"compute_delay_steps": 0},)}
 #: Configurations in which a block legitimately has no kernel: parameters and the reason.

@@ -9,10 +9,11 @@ flux density ``B_f`` solves Kirchhoff's law (Eq. 3-25) round the stage::
 
     N I = H_s(B_s) L_s + 2 H_f(B_f) h,   B_s = B_f A_f / A_1,   A_f = pi d t_b,   A_1 = pi t_a^2      (3-23..3-25)
 
-with ``H_f`` from Carlson's B-H equation (Eq. 4-1, :meth:`MRFluid.field_strength <mr_damper_model.fluids.MRFluid
-.field_strength>`, the curve Ch. 4 found right) and ``H_s`` from the 1018 steel curve; ``L_s`` is the steel
-path of :func:`magnetic_circuit.steel_path_length <mr_damper_model.magnetic_circuit.steel_path_length>`.  The yield stress is the fluid's curve at ``B_f``
-(:meth:`MRFluid.yield_stress`), scaled so that the calibration current gives the identified yield stress::
+with ``H_f`` from Carlson's B-H equation (Eq. 4-1, :meth:`MRFluid.field_strength
+<mr_damper_model.fluids.MRFluid.field_strength>`, the curve Ch. 4 found right) and ``H_s`` from the 1018 steel
+curve; ``L_s`` is the steel path of :func:`mr_damper_model.magnetic_circuit.steel_path_length`.  The yield
+stress is the fluid's curve at ``B_f`` (:meth:`MRFluid.yield_stress`), scaled so that the calibration current
+gives the identified yield stress::
 
     tau_s(I) = tau_y_1A  g(B_f(I)) / g(B_f(I_cal)),   g = AD57's tau_y(B) shape,  I_cal = 1 A           [Pa]
 

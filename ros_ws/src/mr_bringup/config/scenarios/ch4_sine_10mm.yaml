@@ -24,8 +24,8 @@ strut:
     v_a0: 66.0e-6
     v_10: 93.0e-6
     v_20: 80.0e-6
-    a_2i: 6.1575e-4
-    a_2o: 8.0425e-4
+    a_2i: 6.157521601035994e-4   # pi (28 mm)^2 / 4
+    a_2o: 8.042477193189871e-4   # pi (32 mm)^2 / 4
     m: 1.33
     beta: 0.3e+9
     rho: 3290.0
@@ -34,7 +34,8 @@ strut:
     valve_mean_diameter: 20.42e-3
     valve_active_length: 5.79e-3
     valve_inactive_length: 8.21e-3
-    seal_friction: 150.0
+    seal_friction: 150.0        # assumed (Fig. 4-12 is not printed): in the force only, not in the pressures
+    n_sub: 2                    # within 0.2 % of 10 substeps over the whole Ch. 4 programme, 5x faster
 valve_field:
   ros__parameters:
     model: carlson
