@@ -143,7 +143,7 @@ class TestMachine(Block):
         if np.any(rate > VELOCITY_LIMIT * (1 + 1e-12)):
             raise ParameterError(f"test_machine: programme {name!r} reaches {np.max(rate):.2f} m/s; the machine "
                                  f"allows at most {VELOCITY_LIMIT:.0f} m/s (Sec. 4.3)")
-        self._name, self._k = name, 0
+        self._name, self._k, self._width = name, 0, n     # (self.n is set after _reset)
         self._hold = None        # (x, 0, 0) once tripped
         self.tripped_at = None
         self._chunk = (None, 0, None)   # (h, first step, (x, x', I) of _CHUNK steps): the programme ahead
@@ -157,7 +157,7 @@ class TestMachine(Block):
     def _outputs(self, sample) -> dict:
         """The outputs of a sample ``(x, x', I)`` (scalars or ``(n,)`` arrays), or of the held position once tripped."""
         x, v, i = self._hold if self._hold is not None else sample
-        n = self.n
+        n = self._width
         return {"landing/strut_displacement": np.array(np.broadcast_to(x, (n,))),
                 "landing/strut_velocity": np.array(np.broadcast_to(v, (n,))),
                 "landing/current_cmd": np.array(np.broadcast_to(i, (n,)))}
@@ -168,7 +168,7 @@ class TestMachine(Block):
         step, first, table = self._chunk
         if step != h or not first <= k < first + _CHUNK:
             t = (k + np.arange(_CHUNK))[:, None] * h
-            table = np.array([np.broadcast_to(part, (_CHUNK, self.n)) for part in programme(self._name, t, self._p)])
+            table = np.array([np.broadcast_to(part, (_CHUNK, self._width)) for part in programme(self._name, t, self._p)])
             self._chunk = (h, k, table)
             first = k
         return table[:, k - first]

@@ -214,3 +214,26 @@ def test_kernel_for_the_shipped_flow_elements_only(monkeypatch):
     strut = OleoStrut()
     strut.reset(I23)
     assert strut.kernel(1e-4) is None and strut.output_kernel(1e-4) is None
+
+
+def test_pressures_are_published_and_seal_friction_is_in_the_force_only():
+    """The two transducer pressures are the chambers' P_2 and P_1; F = Eq. 3-1 + F_f tanh(x' / v_f) (Sec. 4.5.3)."""
+    runs = {}
+    for friction in (0.0, 150.0):
+        block = OleoStrut()
+        block.reset({**STRUT_PRESETS["ch4_prototype"], "seal_friction": friction, "friction_velocity": 5e-3}, 1)
+        x, h = 0.0, 1e-4
+        for k in range(200):
+            v = 0.05 * np.sin(2 * np.pi * 5.0 * k * h)
+            block.step({"landing/strut_displacement": np.array([x]), "landing/strut_velocity": np.array([v]),
+                        "landing/yield_stress_cmd": np.array([20e3])}, h)
+            x += v * h
+        out = block.output({}, h)
+        p1, p2 = block.pressures
+        assert out["landing/pressure_fluid"] == pytest.approx(p2, rel=0, abs=0)
+        assert out["landing/pressure_gas"] == pytest.approx(p1, rel=0, abs=0)
+        runs[friction] = (out, v)
+    (plain, _), (rough, v) = runs[0.0], runs[150.0]
+    assert rough["landing/pressure_fluid"] == plain["landing/pressure_fluid"]
+    friction = rough["landing/strut_force"] - plain["landing/strut_force"]
+    assert friction == pytest.approx(150.0 * np.tanh(v / 5e-3), rel=1e-12)

@@ -5,17 +5,18 @@ graph:
   description: "Ch. 4 prototype strut: current step 0.5 -> 1 A at a constant 0.05 m/s (Sec. 4.5.4, Fig. 4-16, Eq. 4-2)"
   mode: lockstep
   h: 5e-05
-  duration: 0.5
+  duration: 0.2
   analysis: {skip_s: 0.0}
 test_machine:
   ros__parameters:
     model: instron
+    t_start: 0.01
     programme: velocity_step
     velocity: 0.05
-    travel: 0.02
+    travel: 0.01
     current: 0.5
     current_2: 1.0
-    t_switch: 0.3
+    t_switch: 0.1
 strut:
   ros__parameters:
     model: oleo_strut

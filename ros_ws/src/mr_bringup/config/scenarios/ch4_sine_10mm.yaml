@@ -10,6 +10,7 @@ graph:
 test_machine:
   ros__parameters:
     model: instron
+    t_start: 0.01
     programme: sine
     amplitude: 0.01
     frequency: 0.5

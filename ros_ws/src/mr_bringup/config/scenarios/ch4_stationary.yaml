@@ -10,6 +10,7 @@ graph:
 test_machine:
   ros__parameters:
     model: instron
+    t_start: 0.01
     programme: stationary
     velocity: 0.02
     travel: 0.04

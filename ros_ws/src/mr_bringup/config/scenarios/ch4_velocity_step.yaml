@@ -5,11 +5,12 @@ graph:
   description: "Ch. 4 prototype strut: constant-velocity step 0 -> 0.1 m/s in compression at 1 A (Sec. 4.4, Figs. 4-6, 4-10)"
   mode: lockstep
   h: 0.0001
-  duration: 0.55
+  duration: 0.5
   analysis: {skip_s: 0.0}
 test_machine:
   ros__parameters:
     model: instron
+    t_start: 0.01
     programme: velocity_step
     velocity: 0.1
     travel: 0.04
