@@ -8,6 +8,8 @@
   <license>Apache-2.0</license>
 
   <exec_depend>mr_core</exec_depend>
+  <exec_depend>mr_sim</exec_depend>
+  <exec_depend>mr_analysis</exec_depend>
   <exec_depend>mr_runtime</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
@@ -15,6 +17,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-scipy</test_depend>

@@ -214,6 +214,25 @@ def cmd_identify_actuator(args) -> dict:
     return result
 
 
+def cmd_identify_damper(args) -> dict:
+    from mr_damper_model.damper_identify_tool import identify_damper
+
+    return identify_damper(args.bags, params=_names(args.params), start=args.start, plot=args.plot, out=args.out,
+                           skip_s=args.skip_s, h=args.h, align=args.align,
+                           input_filter_hz=args.input_filter_hz)
+
+
+def cmd_identify_strut(args) -> dict:
+    from mr_damper_model.strut_identify_tool import identify_strut
+
+    return identify_strut(args.bags, params=_names(args.params), plot=args.plot, out=args.out, start=args.start)
+
+
+def _names(text: str | None) -> list[str] | None:
+    """``--params A,B,C`` as a list of names (None: the tool's default set)."""
+    return [n.strip() for n in text.split(",") if n.strip()] if text else None
+
+
 def cmd_soak(args) -> dict:
     from mr_bringup.soak import soak
 
@@ -240,8 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
         "'./mrs test' the test suite (both set up .venv and build ros_ws first)."))
     sub = p.add_subparsers(dest="verb", required=True, metavar="VERB")
 
-    def verb(name, func, text):
-        sp = sub.add_parser(name, help=text, description=text)
+    def verb(name, func, text, parent=sub):
+        sp = parent.add_parser(name, help=text, description=text)
         sp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
         sp.set_defaults(func=func)
         return sp
@@ -326,19 +345,40 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--bulk-gpa", type=float, help="fluid bulk modulus [GPa] (default 1.7)")
     sp.add_argument("--plot", help="write force/time and force/displacement (Figs. 3-10, 3-12) to this PNG")
 
-    sp = verb("identify-actuator", cmd_identify_actuator, "frequency response of the HILS rig's actuator from a "
-              "broadband demand (Sec. 6.3.1, Fig. 6-5): H1, delay from the phase and bandwidth")
-    sp.add_argument("--backend", choices=("sim", "udp"), default="sim",
-                    help="sim: the simulated rig in-process; udp: through the UDP protocol (default sim)")
-    sp.add_argument("--target", help="udp: a real-time target host:port (default: start udp_rig_sim on loopback)")
-    sp.add_argument("--duration", type=float, default=60.0, help="excitation length [s] (default 60)")
-    sp.add_argument("--h", type=float, default=1e-3, help="exchange step [s] (default 1e-3)")
-    sp.add_argument("--rms-mm", type=float, default=0.5, help="RMS displacement demand [mm] (default 0.5)")
-    sp.add_argument("--band", type=float, nargs=2, default=(2.0, 40.0), metavar=("LO", "HI"),
-                    help="band of the delay estimate [Hz] (default 2 40)")
-    sp.add_argument("--set", action="append", metavar="NAME=VALUE",
-                    help="a bridge/rig parameter, e.g. rig.transport_delay_s=0.002 (repeatable)")
-    sp.add_argument("--plot", help="write Fig. 6-5 (magnitude and phase) to this PNG")
+    sp = sub.add_parser("identify", help="model updating: fit a model to recorded bags (strut, damper) or "
+                        "identify the HILS rig's actuator", description="model updating (issue 16): 'identify damper "
+                        "BAG...' fits the MR damper model of Sec. 5.2, 'identify strut BAG...' the Ch. 4 strut, "
+                        "'identify actuator' the HILS rig's actuator frequency response (Sec. 6.3.1)")
+    kinds = sp.add_subparsers(dest="kind", required=True, metavar="KIND")
+    for kind, func, text in (("damper", cmd_identify_damper, "fit the Sims-type MR damper model (Sec. 5.2) to bags "
+                              "of damper/displacement, damper/velocity, damper/current_cmd and damper/force"),
+                             ("strut", cmd_identify_strut, "fit the MR shock strut model (Ch. 4) to bags of the "
+                              "strut rig's tests")):
+        kp = verb(kind, func, text, kinds)
+        kp.add_argument("bags", nargs="+", metavar="BAG", help="rosbag2 bag directories (MCAP or sqlite3), "
+                        "one test each")
+        kp.add_argument("--params", metavar="A,B,...", help="parameters to fit (default: the model's identifiable "
+                        "set; damper: C_post,C_pre,F_y0,F_ysat,I_sat,tau)")
+        kp.add_argument("--start", metavar="SPEC", help="start values: comma list of a preset (damper: rd1005, "
+                        "carrera), NAME=VALUE items, a fragment .yaml of an earlier --out (default: the model's "
+                        "defaults)")
+        kp.add_argument("--plot", metavar="PNG", help="write measured against fitted to this PNG")
+        kp.add_argument("--out", metavar="FRAGMENT.yaml", help="write the identified parameters as a scenario "
+                        "fragment (the node's ros__parameters section)")
+        if kind == "damper":
+            kp.add_argument("--skip-s", type=float, default=0.1, help="leave the first seconds of each bag out "
+                            "of the residual (start-up transient; default 0.1)")
+            kp.add_argument("--h", type=float, help="sample step [s] (default: the log-time step of "
+                            "damper/force)")
+            kp.add_argument("--align", choices=("auto", "index", "time"), default="auto",
+                            help="index: the k-th message of every topic is sample k; time: interpolate onto a "
+                            "uniform grid; auto (default): index when the topics hold equal message counts")
+            kp.add_argument("--input-filter-hz", type=float, help="zero-phase low-pass of the recorded "
+                            "displacement and velocity (measured, noisy inputs; e.g. 50 for a 25 Hz test)")
+    for name, parent in (("actuator", kinds), ("identify-actuator", sub)):
+        text = ("frequency response of the HILS rig's actuator from a broadband demand (Sec. 6.3.1, Fig. 6-5): "
+                "H1, delay from the phase and bandwidth" + ("; same as 'identify actuator'" if parent is sub else ""))
+        _actuator_options(verb(name, cmd_identify_actuator, text, parent))
 
     sp = verb("soak", cmd_soak, "a realtime graph with the recorder for N minutes: late, caught-up and skipped steps, "
               "start lateness, control-input age, dropped messages, resident-memory growth per process")
@@ -356,6 +396,34 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _actuator_options(sp) -> None:
+    """The options of ``identify actuator`` (and of its alias ``identify-actuator``)."""
+    sp.add_argument("--backend", choices=("sim", "udp"), default="sim",
+                    help="sim: the simulated rig in-process; udp: through the UDP protocol (default sim)")
+    sp.add_argument("--target", help="udp: a real-time target host:port (default: start udp_rig_sim on loopback)")
+    sp.add_argument("--duration", type=float, default=60.0, help="excitation length [s] (default 60)")
+    sp.add_argument("--h", type=float, default=1e-3, help="exchange step [s] (default 1e-3)")
+    sp.add_argument("--rms-mm", type=float, default=0.5, help="RMS displacement demand [mm] (default 0.5)")
+    sp.add_argument("--band", type=float, nargs=2, default=(2.0, 40.0), metavar=("LO", "HI"),
+                    help="band of the delay estimate [Hz] (default 2 40)")
+    sp.add_argument("--set", action="append", metavar="NAME=VALUE",
+                    help="a bridge/rig parameter, e.g. rig.transport_delay_s=0.002 (repeatable)")
+    sp.add_argument("--plot", help="write Fig. 6-5 (magnitude and phase) to this PNG")
+
+
+def print_fit(result: dict) -> None:
+    """The estimates of an identification with their 95 % intervals, and the fit residual."""
+    for name, p in result["parameters"].items():
+        lo, hi = p["ci95"]
+        start = f"   (start {p['start']:.6g})" if "start" in p else ""
+        print(f"  {name:10s} {p['value']:14.6g}  95 % CI [{lo:.6g}, {hi:.6g}] {p.get('unit', '')}{start}")
+    print(f"  residual RMS {result['residual_rms']:.6g} over {result['n_residuals']} samples"
+          + (f" (start model: {result['residual_rms_start']:.6g})" if "residual_rms_start" in result else ""))
+    for key in ("fragment", "plot"):
+        if key in result:
+            print(f"  {key}: {result[key]}")
+
+
 def human(verb: str, result: dict) -> None:
     if "metrics" in result:
         print(f"{result.get('steps', '?')} steps, bag: {result.get('bag')}")
@@ -366,6 +434,8 @@ def human(verb: str, result: dict) -> None:
         print(f"report: {result['report']}")
         for plot in result["plots"]:
             print(f"plot: {plot}")
+    elif "parameters" in result and "residual_rms" in result:
+        print_fit(result)
     elif verb == "demo":
         print(demo_mod.comparison_table(result["passive"], result["controlled"], result["headings"]))
         print(f"\nreport: {result['report']}\nbags: {', '.join(result['bags'])}")

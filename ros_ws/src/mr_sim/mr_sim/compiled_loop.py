@@ -71,7 +71,7 @@ def loop(k_begin, k_end, steps, h, bus, new, held, states, sampled_rows, token_r
                 bus[j, i] = new[j, i]
 '''
 
-_loaded: dict[str, Callable] = {}
+_loaded: dict[str, object] = {}  # digest -> generated module
 
 
 def kernels_of(blocks: dict[str, Block], schedule: Schedule, h: float) -> dict[str, tuple] | None:
@@ -163,23 +163,29 @@ def _compiled(fns: list[tuple], wiring: list[tuple], evaluations: list[tuple[int
         views.append(f"    eval_{j} = {_rows('bus', rows)}")
         outputs.append(f"        kernel_o{i}(ostate_{i}, in_{i}, eval_{j}, h)")
     source = _TEMPLATE.format(imports="\n".join(imports), views="\n".join(views), calls="\n".join(calls),
-                              outputs="\n".join(outputs) or "        pass", fingerprint=_fingerprint(modules))
+                              outputs="\n".join(outputs) or "        pass", fingerprint=fingerprint(modules))
+    return generated(source, "loop").loop
+
+
+def generated(source: str, prefix: str):
+    """The module of generated ``source`` (numba functions with ``cache=True``), written to the cache directory as
+    ``<prefix>_<digest>.py`` and imported once per process, so numba caches its machine code across processes."""
     digest = hashlib.sha256(source.encode()).hexdigest()[:16]
     if digest not in _loaded:
-        path = _cache_dir() / f"loop_{digest}.py"
+        path = _cache_dir() / f"{prefix}_{digest}.py"
         if not path.exists() or path.read_text() != source:
             tmp = path.with_suffix(f".{os.getpid()}.tmp")
             tmp.write_text(source)
             tmp.replace(path)
-        spec = importlib.util.spec_from_file_location(f"mrs_compiled_loop_{digest}", path)
+        spec = importlib.util.spec_from_file_location(f"mrs_compiled_{prefix}_{digest}", path)
         module = importlib.util.module_from_spec(spec)
-        sys.modules[spec.name] = module  # numba's cache rebuilds the loop's globals from it
+        sys.modules[spec.name] = module  # numba's cache rebuilds the generated functions' globals from it
         spec.loader.exec_module(module)
-        _loaded[digest] = module.loop
+        _loaded[digest] = module
     return _loaded[digest]
 
 
-def _fingerprint(module_names: list[str]) -> str:
+def fingerprint(module_names: list[str]) -> str:
     """A digest of the source files the loop's kernels come from: those modules and the non-library modules
     they take functions from.  numba keys a cached function on its own file only, so without this a kernel
     edited in its module (or in a law it calls) would keep running from the loop's stale machine code."""
