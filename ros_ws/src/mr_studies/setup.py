@@ -22,6 +22,7 @@ setup(
             'sdof = mr_studies.sdof',
             'quarter-car = mr_studies.quarter_car',
             'landing = mr_studies.landing',
+            'ch4 = mr_studies.ch4',
             'hils-sdof = mr_studies.hils_sdof',
             'hils-quarter-car = mr_studies.hils_quarter_car',
         ],

@@ -168,7 +168,8 @@ class TestMachine(Block):
         step, first, table = self._chunk
         if step != h or not first <= k < first + _CHUNK:
             t = (k + np.arange(_CHUNK))[:, None] * h
-            table = np.array([np.broadcast_to(part, (_CHUNK, self._width)) for part in programme(self._name, t, self._p)])
+            parts = programme(self._name, t, self._p)
+            table = np.array([np.broadcast_to(part, (_CHUNK, self._width)) for part in parts])
             self._chunk = (h, k, table)
             first = k
         return table[:, k - first]

@@ -61,7 +61,7 @@ def test_block_outputs_the_programme_at_each_step_end():
     out0 = machine.reset(prog, 2)
     h = 1e-4
     assert out0["landing/strut_displacement"].tolist() == [0.0, 0.0]
-    for k in range(1, 5001):
+    for _ in range(5000):
         out = machine.step({"landing/strut_force": np.full(2, 600.0)}, h)
     x, v, i = programme("half_sine", np.array([[5000 * h]]), machine._p)
     assert out["landing/strut_displacement"] == pytest.approx(np.full(2, x[0, 0]), abs=1e-15)

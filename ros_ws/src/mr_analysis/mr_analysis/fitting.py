@@ -121,7 +121,8 @@ def fit(residuals: Residuals, start: Mapping[str, float], bounds: Mapping[str, t
     r = res.fun
     n, p = r.size, len(names)
     ssr = float(r @ r)
-    cov = _covariance(res.jac / scale[None, :], ssr / max(n - p, 1))
+    # in the scaled variables z (columns of comparable size, so the SVD's null test means something), then theta = s z
+    cov = _covariance(res.jac, ssr / max(n - p, 1)) * np.outer(scale, scale)
     stderr = np.sqrt(np.diag(cov))
     half = stats.t.ppf(0.975, max(n - p, 1)) * stderr
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -140,7 +140,7 @@ def uniform_times(signals: Mapping[str, Signal], h: float) -> np.ndarray:
     t0, t1 = common_span(signals)
     if not h > 0.0:
         raise ValueError(f"step h = {h!r} s must be > 0")
-    return t0 + h * np.arange(int(np.floor((t1 - t0) / h * (1.0 + 1e-12))) + 1)
+    return t0 + h * np.arange(int(np.floor((t1 - t0) / h + 1e-6)) + 1)   # 1e-6 step: times logged to the ns
 
 
 def on_time_base(signals: Mapping[str, Signal], t_ref: str | np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -155,7 +155,7 @@ def on_time_base(signals: Mapping[str, Signal], t_ref: str | np.ndarray) -> tupl
         t_ref = signals[_name(t_ref)].t
     t0, t1 = common_span(signals)
     t = np.asarray(t_ref, dtype=float)
-    t = t[(t >= t0) & (t <= t1)]
+    t = t[(t >= t0 - 1e-9) & (t <= t1 + 1e-9)]      # 1 ns: the resolution of the log times
     return t, {k: np.interp(t, s.t, s.values) for k, s in signals.items()}
 
 

@@ -193,9 +193,18 @@ def plugin(group: str, name: str):
     return found[name].load()
 
 
+#: Options of ``mrs study`` that only some studies take: option -> the studies that do.
+STUDY_OPTIONS = {"noise": ("ch4",), "coverage": ("ch4",), "quick": ("ch4",)}
+
+
 def cmd_study(args) -> dict:
     out = pathlib.Path(args.out or f"runs/study-{args.name}")
-    return plugin(STUDY_GROUP, args.name).run(out, duration=args.duration)
+    extra = {k: getattr(args, k) for k in STUDY_OPTIONS if getattr(args, k)}
+    refused = [k for k in extra if args.name not in STUDY_OPTIONS[k]]
+    if refused:
+        raise ValueError(f"mrs study {args.name}: --{', --'.join(refused)} is not an option of this study; "
+                         + "; ".join(f"--{k} belongs to {', '.join(STUDY_OPTIONS[k])}" for k in refused))
+    return plugin(STUDY_GROUP, args.name).run(out, duration=args.duration, **extra)
 
 
 def cmd_identify_actuator(args) -> dict:
@@ -316,9 +325,15 @@ def build_parser() -> argparse.ArgumentParser:
     sp = verb("study", cmd_study, "a thesis study end to end on the offline engine (vectorised sweeps), "
               "with JSON, PNG figures and report.md")
     sp.add_argument("name", choices=tuple(sorted(plugins(STUDY_GROUP))),
-                    help="sdof (Sec. 5.5), quarter-car (5.6), landing (3.6), hils-sdof (6.3), hils-quarter-car (6.4)")
+                    help="sdof (Sec. 5.5), quarter-car (5.6), landing (3.6), ch4 (Ch. 4), hils-sdof (6.3), "
+                         "hils-quarter-car (6.4)")
     sp.add_argument("--out", help="output directory (default runs/study-NAME)")
     sp.add_argument("--duration", type=float, help="override every run's duration [s] (default: scenarios')")
+    sp.add_argument("--noise", action="store_true", help="ch4: record the pressures through the thesis' "
+                    "instruments (0-207 bar transducers, 16-bit A/D; seed 7)")
+    sp.add_argument("--coverage", type=int, metavar="SEEDS", help="ch4: repeat the noisy identification over "
+                    "SEEDS seeds and report the 95 %% intervals' coverage")
+    sp.add_argument("--quick", action="store_true", help="ch4: the short programme (8 tests instead of 33)")
 
     sp = verb("tune-fl", cmd_tune_fl, "find the force generator gains G, B for the damper model by minimising "
               "the tracking error of F_d = D v under broadband excitation (Sec. 5.3)")

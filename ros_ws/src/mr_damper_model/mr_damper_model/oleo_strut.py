@@ -593,94 +593,47 @@ def _valve_implicit(a, rhs, tau, l_a, gap, ratio, b, h3, r, tolerances, config):
 @kernels.kernel
 def _step_kernel(state, inputs, outputs, h):
     """:meth:`OleoStrut.step` per batch element, with the same functions (compiled by numba)."""
-    xs, vs, taus = inputs
-    for i in range(xs.size):
-        _step_element(state, i, xs[i], vs[i], taus[i], h)
-
-
-@kernels.jitable
-def _step_element(state, i, x, v, tau, h):
-    """:meth:`OleoStrut.step` of batch element ``i`` (kernels only): stroke ``x``, rate ``v``, yield stress ``tau``."""
     p1s, p2s, x_end, qs, vs_end, data, rows, config, tolerances = state
+    xs, vs, taus = inputs
     n_sub, kind, linear, gas_iter = config[0], config[1], config[2] != 0, config[3]
     dt = h / n_sub
-    P_a0, v_a0, v_10, v_20, a_2i, a_2o, m, beta = (data[0, i], data[1, i], data[2, i], data[3, i], data[4, i],
-                                                   data[5, i], data[6, i], data[7, i])
-    a1, a2 = data[8, i], a_2i
-    tau = np.maximum(tau, 0.0)
-    if kind == _MR_VALVE and not np.isfinite(tau):
-        raise ValueError("the yield stress tau_y must be finite and >= 0 Pa")
-    p1, p2 = p1s[i], p2s[i]
-    f1, c2 = _fluid_compliances(p1, x_end[i], linear, P_a0, v_a0, v_10, v_20, a_2i, a_2o, m, beta)
-    p1, p2 = _stroke_jump(p1, p2, x - x_end[i], f1, c2, P_a0, v_a0, m, a1, a2, gas_iter)
-    q = 0.0
-    for j in range(1, n_sub + 1):
-        f1, c2 = _fluid_compliances(p1, x + v * (j * dt), linear, P_a0, v_a0, v_10, v_20, a_2i, a_2o, m, beta)
-        k, b = _implicit_coefficients(p1, p2, f1, c2, v, dt, P_a0, v_a0, m, a1, a2)
-        if kind == _ORIFICE:
-            y = _orifice_implicit(k, b, rows[0, i])
-            q = _orifice_flow(y, rows[0, i])
-        else:
-            y = _valve_implicit(k, b, tau, rows[0, i], rows[1, i], rows[2, i], rows[3, i], rows[4, i],
-                                rows[5, i], tolerances, config)
-            q = _valve_flow(y, tau, rows[0, i], rows[1, i], rows[2, i], rows[3, i], rows[4, i], rows[5, i],
-                            tolerances[2], config[5])
-        p1, p2 = _chambers_after(p1, p2, q, f1, c2, v, dt, P_a0, v_a0, m, a1, a2, gas_iter)
-    p1s[i], p2s[i], qs[i] = p1, p2, q
-    x_end[i] = x + v * h
-    vs_end[i] = v
+    for i in range(p1s.size):
+        P_a0, v_a0, v_10, v_20, a_2i, a_2o, m, beta = (data[0, i], data[1, i], data[2, i], data[3, i], data[4, i],
+                                                       data[5, i], data[6, i], data[7, i])
+        a1, a2 = data[8, i], a_2i
+        x, v, tau = xs[i], vs[i], np.maximum(taus[i], 0.0)
+        if kind == _MR_VALVE and not np.isfinite(tau):
+            raise ValueError("the yield stress tau_y must be finite and >= 0 Pa")
+        p1, p2 = p1s[i], p2s[i]
+        f1, c2 = _fluid_compliances(p1, x_end[i], linear, P_a0, v_a0, v_10, v_20, a_2i, a_2o, m, beta)
+        p1, p2 = _stroke_jump(p1, p2, x - x_end[i], f1, c2, P_a0, v_a0, m, a1, a2, gas_iter)
+        q = 0.0
+        for j in range(1, n_sub + 1):
+            f1, c2 = _fluid_compliances(p1, x + v * (j * dt), linear, P_a0, v_a0, v_10, v_20, a_2i, a_2o, m, beta)
+            k, b = _implicit_coefficients(p1, p2, f1, c2, v, dt, P_a0, v_a0, m, a1, a2)
+            if kind == _ORIFICE:
+                y = _orifice_implicit(k, b, rows[0, i])
+                q = _orifice_flow(y, rows[0, i])
+            else:
+                y = _valve_implicit(k, b, tau, rows[0, i], rows[1, i], rows[2, i], rows[3, i], rows[4, i],
+                                    rows[5, i], tolerances, config)
+                q = _valve_flow(y, tau, rows[0, i], rows[1, i], rows[2, i], rows[3, i], rows[4, i], rows[5, i],
+                                tolerances[2], config[5])
+            p1, p2 = _chambers_after(p1, p2, q, f1, c2, v, dt, P_a0, v_a0, m, a1, a2, gas_iter)
+        p1s[i], p2s[i], qs[i] = p1, p2, q
+        x_end[i] = x + v * h
+        vs_end[i] = v
 
 
 @kernels.kernel
 def _output_kernel(state, inputs, outputs, h):
     """:meth:`OleoStrut.output` per batch element: Eq. 3-1 of the chamber pressures with the seal friction, and the
     pressures (compiled by numba)."""
+    p1s, p2s, vs, data = state
     force, fluid, gas = outputs
     for i in range(force.size):
-        force[i], fluid[i], gas[i] = _output_element(state, i)
-
-
-@kernels.jitable
-def _output_element(state, i):
-    """``(F, P_2, P_1)`` of batch element ``i`` (kernels only)."""
-    p1s, p2s, vs, data = state
-    force = _strut_force(p1s[i], p2s[i], data[0, i], data[1, i]) + _seal_friction(vs[i], data[2, i], data[3, i])
-    return force, p2s[i], p1s[i]
-
-
-@kernels.kernel
-def _replay_kernel(step_state, output_state, xs, vs, taus, h, forces, fluid, gas):
-    """:func:`replay`: the outputs at ``t_k`` and the step over ``[t_k, t_k + h]`` for every sample ``k`` (rows)."""
-    for k in range(xs.shape[0]):
-        for i in range(xs.shape[1]):
-            forces[k, i], fluid[k, i], gas[k, i] = _output_element(output_state, i)
-            _step_element(step_state, i, xs[k, i], vs[k, i], taus[k, i], h)
-
-
-def replay(strut: OleoStrut, stroke, rate, yield_stress, h: float) -> dict[str, np.ndarray]:
-    """Re-simulate a recorded test: the strut's outputs for the stroke ``x_k``, rate ``x'_k`` and yield stress
-    ``tau_k`` (Pa) of every sample ``k`` (arrays ``(N,)`` or ``(N, n)`` for the strut's batch of ``n``).
-
-    The strut must be freshly :meth:`~OleoStrut.reset`; sample ``k`` of each output is the one the strut publishes
-    at ``t_k = k h`` (before its step with the inputs of ``t_k``), exactly as in a lockstep graph.  With its
-    compiled kernels the whole record is one call (about 25 us per step of the MR valve at 10 substeps); without
-    them (no numba, or a flow element without a kernel) the numpy step runs sample by sample.
-    Returns ``{topic: (N, n) array}`` of the three outputs.
-    """
-    shape = (np.shape(stroke)[0], strut.n)
-    x, v, tau = (np.ascontiguousarray(np.broadcast_to(np.reshape(a, (shape[0], -1)), shape), dtype=float)
-                 for a in (stroke, rate, yield_stress))
-    out = {t: np.empty(shape) for t in strut.OUTPUTS}
-    step, output = strut.kernel(h), strut.output_kernel(h)
-    if kernels.ENABLED and step is not None:
-        _replay_kernel.compiled(step.state, output.state, x, v, tau, h, *out.values())
-        return out
-    for k in range(shape[0]):
-        for topic, value in strut.output({}, h).items():
-            out[topic][k] = value
-        strut.step({"landing/strut_displacement": x[k], "landing/strut_velocity": v[k],
-                    "landing/yield_stress_cmd": tau[k]}, h)
-    return out
+        force[i] = _strut_force(p1s[i], p2s[i], data[0, i], data[1, i]) + _seal_friction(vs[i], data[2, i], data[3, i])
+        fluid[i], gas[i] = p2s[i], p1s[i]
 
 
 #: Parameter sets of :class:`OleoStrut`.  Values not printed in the thesis are marked "assumed".

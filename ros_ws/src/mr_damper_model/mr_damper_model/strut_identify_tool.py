@@ -10,8 +10,8 @@ test::
     min over theta   sum over tests, samples k   (P_2,sim(t_k; theta) - P_2,k)^2 + (P_1,sim(t_k; theta) - P_1,k)^2
 
 each test re-simulated from its own recorded stroke, stroke rate and current (the lockstep graph's arithmetic:
-:func:`valve_field.replay <mr_damper_model.valve_field.replay>` then :func:`oleo_strut.replay
-<mr_damper_model.oleo_strut.replay>`, one compiled call per test and parameter set).  Pressures, not the force:
+the valve field then the strut, each by :func:`mr_sim.replay.replay`, one compiled loop per test over the batch
+of parameter sets).  Pressures, not the force:
 the load cell also reads the seal friction, which Sec. 4.5.3 models pressures to eliminate.  The estimates'
 standard errors come from the Jacobian at the optimum (``s^2 (J^T J)^-1``), their 95 % intervals are +-1.96 of
 them.
@@ -37,9 +37,8 @@ import yaml
 
 from mr_analysis import fitting, signals
 from mr_damper_model.oleo_strut import STRUT_PRESETS, OleoStrut
-from mr_damper_model.oleo_strut import replay as strut_replay
 from mr_damper_model.valve_field import ValveField
-from mr_damper_model.valve_field import replay as field_replay
+from mr_sim.replay import replay
 
 
 @dataclass(frozen=True)
@@ -155,17 +154,14 @@ def load_test(bag: str | pathlib.Path, isothermal: bool = False) -> Test:
 def simulate(test: Test, values: Sequence[Mapping[str, float]], base: Mapping[str, float] | None = None) -> dict:
     """The strut's pressures ``{"fluid", "gas"}``, each ``(N, n)``, for the ``n`` parameter sets ``values`` (names
     of :data:`PARAMETERS`; the others from ``base``, then the Ch. 4 model)."""
-    n = len(values)
     merged = [{**THESIS_MODEL, CHARGE: test.initial_pressure, **(base or {}), **v} for v in values]
     sections = model({name: np.array([m[name] for m in merged]) for name in PARAMETERS})
     strut_params = sections["strut"]
     if test.isothermal:
         strut_params["m"] = 1.0
-    strut, field = OleoStrut(), ValveField()
-    strut.reset(strut_params, n)
-    field.reset(sections["valve_field"], n)
-    tau = field_replay(field, test.current, test.h)
-    out = strut_replay(strut, test.stroke, test.rate, tau, test.h)
+    tau = replay(ValveField(), sections["valve_field"], {"landing/current_cmd": test.current}, test.h)
+    out = replay(OleoStrut(), strut_params, {"landing/strut_displacement": test.stroke,
+                                             "landing/strut_velocity": test.rate, **tau}, test.h)
     return {"fluid": out["landing/pressure_fluid"], "gas": out["landing/pressure_gas"]}
 
 

@@ -37,7 +37,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
-from scipy import signal
 
 from mr_core import kernels
 from mr_core.block import Block, ParameterError, ParamSpec, column
@@ -162,19 +161,4 @@ def _output_kernel(state, inputs, outputs, h):
     y, out = state[0], outputs[0]
     for i in range(y.size):
         out[i] = y[i]
-
-
-def replay(field: ValveField, current, h: float) -> np.ndarray:
-    """The yield stress the (freshly reset) element publishes at ``t_k = k h`` for the current ``I_k`` (A) of every
-    sample, ``(N, n)``: ``y_0`` its state at reset, ``y_{k+1} = a y_k + (1 - a) tau_s(I_k)``, ``a = exp(-h / tau)``
-    (its step, Eq. 4-2, in closed form over the record; equal to stepping the block to rounding)."""
-    current = np.asarray(current, dtype=float)
-    target = field.static_yield_stress(np.reshape(current, (current.shape[0], -1)))
-    decay = np.where(field._tau > 0.0, np.exp(-h / np.where(field._tau > 0.0, field._tau, 1.0)), 0.0)
-    out = np.empty((current.shape[0], field.n))
-    out[0] = field._y
-    for i in range(field.n):
-        out[1:, i] = signal.lfilter([1.0 - decay[i]], [1.0, -decay[i]], target[:-1, i % target.shape[1]],
-                                    zi=[decay[i] * field._y[i]])[0]
-    return out
 

@@ -6,7 +6,7 @@ import pytest
 from mr_core.block import ParameterError
 from mr_damper_model.fluids import AD57, steel_field_strength
 from mr_damper_model.magnetic_circuit import steel_path_length
-from mr_damper_model.valve_field import ValveField, fluid_flux_density, replay
+from mr_damper_model.valve_field import ValveField, fluid_flux_density
 
 TABLE_4_1 = dict(turns=136, gap=0.6e-3, core_radius=5.79e-3, flange_height=2.89e-3, mean_diameter=20.42e-3)
 PATH = steel_path_length(14e-3, 5.79e-3, 2.89e-3, 0.5 * (20.42e-3 - 0.6e-3) - 5.79e-3, 0.6e-3, 28e-3)
@@ -57,18 +57,6 @@ def test_first_order_lag_eq_4_2():
     block.reset({"tau": 0.0}, 1)
     block.step({"landing/current_cmd": np.array([1.0])}, h)
     assert block.output({}, h)["landing/yield_stress_cmd"][0] == pytest.approx(43e3)
-
-
-def test_replay_equals_stepping_the_block():
-    h = 5e-5
-    current = np.where(np.arange(400) < 200, 0.5, 2.0) + 0.1 * np.sin(np.arange(400) * 0.1)
-    block = ValveField()
-    block.reset({"tau": [1.8e-3, 0.0, 5e-4]}, 3)
-    got = replay(block, current, h)
-    block.reset({"tau": [1.8e-3, 0.0, 5e-4]}, 3)
-    for k in range(current.size):
-        assert got[k] == pytest.approx(block.output({}, h)["landing/yield_stress_cmd"], rel=1e-12, abs=1e-9)
-        block.step({"landing/current_cmd": np.full(3, current[k])}, h)
 
 
 def test_bad_geometry_is_refused():

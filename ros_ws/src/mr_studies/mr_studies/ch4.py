@@ -13,8 +13,9 @@
 3. Report: initial model, identified model and truth beside the thesis' values; the figures of Ch. 4 (4-7, 4-10,
    4-11, 4-13 to 4-16) with the recorded "measurement", the initial and the identified model; the quasi-steady
    control ratio ``dP(I) / dP(0 A)`` against velocity (Sec. 4.6); the time constants of the current steps
-   (Sec. 4.5.4): "field", the 63 % time of the yield stress, and "overall", the 63 % time of ``P_2``, which
-   includes the fluid's compressibility (thesis: 1.8 and 2.5 ms).
+   (Sec. 4.5.4): "field", the 63 % time of the yield stress, and "overall", the 63 % time of the valve's pressure
+   drop ``P_2 - P_1``, which includes the fluid's compressibility (thesis: 1.8 and 2.5 ms; the drop rather than
+   ``P_2`` alone, whose gas-spring rise during the compression would count as a slower response).
 4. With ``coverage`` seeds, the noisy identification is repeated with seeds 1..N and the share of the 95 %
    intervals that hold the truth is reported per parameter (a calibrated estimator covers about 95 %).
 """
@@ -33,7 +34,7 @@ from mr_analysis.bags import BagWriter
 from mr_bringup.progress import Progress
 from mr_damper_model import strut_identify_tool as ident
 from mr_sim.engine import simulate
-from mr_studies.ch4_programmes import Programme, programmes, quasi_steady_drop
+from mr_studies.ch4_programmes import Programme, programmes, quasi_steady_drop, quick_programmes
 from mr_studies.common import markdown_table
 
 #: The seed of the documented noisy identification.
@@ -72,11 +73,13 @@ def identify(progs: list[Programme], runs: dict, names=ident.DEFAULT_PARAMS, pro
 
 
 def run(out: pathlib.Path, duration: float | None = None, show_progress: bool = True, noise: bool = False,
-        seed: int = NOISE_SEED, coverage: int = 0, progs: list[Programme] | None = None) -> dict:
+        seed: int = NOISE_SEED, coverage: int = 0, quick: bool = False, progs: list[Programme] | None = None) -> dict:
     """The study (module docstring); ``duration`` is accepted for the common interface (the programmes set
-    their own), ``progs`` replaces the programme (the tests use a short one)."""
+    their own); ``quick`` runs :func:`quick_programmes`, ``progs`` any other programme."""
+    if coverage < 0:
+        raise ValueError(f"--coverage {coverage}: the number of seeds must be >= 0")
     out.mkdir(parents=True, exist_ok=True)
-    progs = progs or programmes()
+    progs = progs or (quick_programmes() if quick else programmes())
     progress = Progress(len(progs) * (2 + coverage) + 1, "study ch4") if show_progress else None
     runs = record(progs, out / "bags", noise, seed, progress)
     fit = identify(progs, runs, progress=_ticker(progress, len(progs)))
@@ -84,7 +87,8 @@ def run(out: pathlib.Path, duration: float | None = None, show_progress: bool = 
     result = {
         "identified": {n: {"value": identified[n], "ci95": fit["parameters"][n]["ci95"],
                            "stderr": fit["parameters"][n]["stderr"], "truth": TRUTH[n],
-                           "thesis": ident.PARAMETERS[n].identified, "initial": ident.INITIAL_MODEL.get(n, fit["start"].get(n)),
+                           "thesis": ident.PARAMETERS[n].identified,
+                           "initial": ident.INITIAL_MODEL.get(n, fit["start"].get(n)),
                            "unit": ident.PARAMETERS[n].unit, "source": ident.PARAMETERS[n].source}
                        for n in identified},
         "fit": {k: fit[k] for k in ("residual_rms", "n_residuals", "evaluations", "success", "message")},
@@ -116,7 +120,7 @@ def _ticker(progress, per_iteration: int):
 
 
 def time_constants(progs: list[Programme], runs: dict) -> dict:
-    """Sec. 4.5.4: per current step, the 63 % times (ms) of the yield stress ("field") and of ``P_2``
+    """Sec. 4.5.4: per current step, the 63 % times (ms) of the yield stress ("field") and of ``P_2 - P_1``
     ("overall", with the compressibility), measured from the step of the current."""
     out = {}
     for prog in (p for p in progs if p.kind == "current_step"):
@@ -124,7 +128,7 @@ def time_constants(progs: list[Programme], runs: dict) -> dict:
         t = h * np.arange(s["landing/current_cmd"].size)
         t0 = prog.machine["t_switch"]
         out[prog.name] = {"field": rise_time(t, s["landing/yield_stress_cmd"], t0) * 1e3,
-                          "overall": rise_time(t, s["landing/pressure_fluid"], t0) * 1e3}
+                          "overall": rise_time(t, s["landing/pressure_fluid"] - s["landing/pressure_gas"], t0) * 1e3}
     if out:
         out["field"] = float(np.mean([v["field"] for v in out.values()]))
         out["overall"] = float(np.mean([v["overall"] for k, v in out.items() if isinstance(v, dict)]))
@@ -172,7 +176,7 @@ def figures(progs: list[Programme], runs: dict, sims: dict, result: dict, out: p
               "(Figs. 4-11(b), 4-13, 4-14)"),
              ("half_sine", "fig_4_15_half_sine.png", "rate", "drop", "Half sine 25 mm / 3 Hz: P_2 - P_1 against "
               "velocity (Fig. 4-15)"),
-             ("current_step", "fig_4_16_current_steps.png", "time", "fluid", "Current steps at 0.05 m/s "
+             ("current_step", "fig_4_16_current_steps.png", "time", "drop", "Current steps at 0.1 m/s "
               "(Fig. 4-16, Eq. 4-2)"))
     for kind, name, x_axis, y_axis, title in specs:
         if kind in by_kind:

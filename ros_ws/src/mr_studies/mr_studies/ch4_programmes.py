@@ -10,7 +10,7 @@ exchange step it needs and its duration:
 * bulk modulus: the 0 -> 0.1 m/s step at 0.5 and 1 A, 50 us step for the transient (Fig. 4-10);
 * gas: the stationary 2 mm increments, isothermal (m = 1, Fig. 4-11(a)); the full sines 25 mm and 10 mm at 0.5 Hz
   (Figs. 4-11(b), 4-13, 4-14) and the 25 mm / 3 Hz half sine (Fig. 4-15);
-* time constant: current steps 0.5 -> 1 A and 0.5 -> 2 A at a constant 0.05 m/s (Fig. 4-16, Eq. 4-2).
+* time constant: current steps 0.5 -> 1 A and 0.5 -> 2 A at a constant 0.1 m/s (Fig. 4-16, Eq. 4-2).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ QS_CURRENTS = (0.0, 0.5, 1.0, 2.0)
 #: Constant-velocity time of a quasi-steady step (s), and its stroke bounds (m).
 QS_HOLD_S, QS_TRAVEL = 0.25, (2e-3, 40e-3)
 T_START = 0.02            # rest before the motion (the field settles, 11 lags of 1.8 ms)
-CURRENT_STEP_VELOCITY = 0.05
+CURRENT_STEP_VELOCITY = 0.1
 CURRENT_STEPS = ((0.5, 1.0), (0.5, 2.0))
 
 
@@ -105,7 +105,7 @@ def programmes() -> list[Programme]:
                           1e-4, 0.2))
     for i1, i2 in CURRENT_STEPS:
         runs.append(Programme(f"current_step_{i1:g}_{i2:g}A", "ch4_current_step", "current_step",
-                              dict(programme="velocity_step", velocity=CURRENT_STEP_VELOCITY, travel=0.0125,
+                              dict(programme="velocity_step", velocity=CURRENT_STEP_VELOCITY, travel=0.025,
                                    current=i1, current_2=i2, t_switch=0.15, t_start=T_START), 5e-5, 0.25))
     return runs
 

@@ -1,8 +1,8 @@
-# Ch. 4 prototype MR strut on the Instron test machine (Sec. 4.3): current step 0.5 -> 1 A at a constant 0.05 m/s (Sec. 4.5.4, Fig. 4-16, Eq. 4-2).
+# Ch. 4 prototype MR strut on the Instron test machine (Sec. 4.3): current step 0.5 -> 1 A at a constant 0.1 m/s (Sec. 4.5.4, Fig. 4-16, Eq. 4-2).
 # Family: ch4_velocity_step, ch4_current_step, ch4_stationary, ch4_sine_25mm, ch4_sine_10mm, ch4_half_sine
 # (`mrs study ch4` runs the whole test programme and identifies the model from the bags).
 graph:
-  description: "Ch. 4 prototype strut: current step 0.5 -> 1 A at a constant 0.05 m/s (Sec. 4.5.4, Fig. 4-16, Eq. 4-2)"
+  description: "Ch. 4 prototype strut: current step 0.5 -> 1 A at a constant 0.1 m/s (Sec. 4.5.4, Fig. 4-16, Eq. 4-2)"
   mode: lockstep
   h: 5e-05
   duration: 0.2
@@ -12,8 +12,8 @@ test_machine:
     model: instron
     t_start: 0.01
     programme: velocity_step
-    velocity: 0.05
-    travel: 0.01
+    velocity: 0.1
+    travel: 0.02
     current: 0.5
     current_2: 1.0
     t_switch: 0.1
