@@ -168,3 +168,42 @@ def zero_phase_lowpass(x: np.ndarray, h: float, cutoff_hz: float, order: int = 4
                          f"Nyquist frequency of the {h:g} s step")
     b, a = sps.butter(order, cutoff_hz / nyquist)
     return sps.filtfilt(b, a, np.asarray(x, dtype=float))
+
+
+#: How :func:`aligned` puts topics on one time base.
+ALIGNMENTS = ("auto", "index", "time")
+
+
+def aligned(signals: Mapping[str, Signal], reference: str, align: str = "auto", h: float | None = None,
+            bag: str = "") -> tuple[float, str, dict[str, np.ndarray]]:
+    """``(h, alignment, {topic: values})``: the signals as samples of one record of step ``h``.
+
+    ``"index"`` takes the k-th message of every topic as sample k (in a lockstep graph the k-th message on a
+    topic belongs to step k, DESIGN 4), ``"time"`` interpolates every topic onto a uniform grid of step ``h`` over
+    their common span (:func:`on_time_base`); ``"auto"`` is ``index`` when every topic holds the same number of
+    messages (a recording that lost none) and ``time`` otherwise.  ``h`` defaults to the ``reference`` topic's
+    :func:`record_step`.
+    """
+    if align not in ALIGNMENTS:
+        raise ValueError(f"align = {align!r} is invalid; allowed: {', '.join(ALIGNMENTS)}")
+    counts = {len(s.t) for s in signals.values()}
+    alignment = ("index" if len(counts) == 1 else "time") if align == "auto" else align
+    step = h if h is not None else record_step(signals[_name(reference)].t, alignment == "index")
+    if not step > 0.0:
+        raise ValueError(f"bag '{bag}': step h = {step!r} s must be > 0 (give h)")
+    if alignment == "index":
+        n = min(counts)
+        return step, alignment, {t: s.values[:n] for t, s in signals.items()}
+    return step, alignment, on_time_base(signals, uniform_times(signals, step))[1]
+
+
+def record_step(t: np.ndarray, lossless: bool) -> float:
+    """The sample step h of a record with log times ``t`` (s): the least-squares slope of ``t`` against the sample
+    number, so that the receive jitter averages out over the record (the median interval is biased by it, by
+    0.1 % with the jitter of tests/mrs_testing/ros2_record.py).  Message i is sample i of a ``lossless`` record;
+    otherwise each interval counts ``round(dt / median interval)`` samples, so a lost message counts."""
+    if lossless:
+        k = np.arange(len(t), dtype=float)
+    else:
+        k = np.concatenate([[0.0], np.cumsum(np.maximum(np.rint(np.diff(t) / median_step(t)), 1.0))])
+    return float(np.polyfit(k, t, 1)[0])

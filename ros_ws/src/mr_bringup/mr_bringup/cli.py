@@ -234,7 +234,8 @@ def cmd_identify_damper(args) -> dict:
 def cmd_identify_strut(args) -> dict:
     from mr_damper_model.strut_identify_tool import identify_strut
 
-    return identify_strut(args.bags, params=_names(args.params), plot=args.plot, out=args.out, start=args.start)
+    return identify_strut(args.bags, params=_names(args.params), isothermal=args.isothermal or (), plot=args.plot,
+                          out=args.out, start=args.start, align=args.align, h=args.h)
 
 
 def _names(text: str | None) -> list[str] | None:
@@ -373,21 +374,25 @@ def build_parser() -> argparse.ArgumentParser:
         kp.add_argument("bags", nargs="+", metavar="BAG", help="rosbag2 bag directories (MCAP or sqlite3), "
                         "one test each")
         kp.add_argument("--params", metavar="A,B,...", help="parameters to fit (default: the model's identifiable "
-                        "set; damper: C_post,C_pre,F_y0,F_ysat,I_sat,tau)")
-        kp.add_argument("--start", metavar="SPEC", help="start values: comma list of a preset (damper: rd1005, "
+                        "set; damper: C_post,C_pre,F_y0,F_ysat,I_sat,tau; strut: mu,tau_y_1A,beta,v_a0,m,tau,P_a0)")
+        kp.add_argument("--start", metavar="SPEC", help="start values: damper: comma list of a preset (rd1005, "
                         "carrera), NAME=VALUE items, a fragment .yaml of an earlier --out (default: the model's "
-                        "defaults)")
+                        "defaults); strut: 'initial' (the thesis' first guesses, default), 'thesis' (its identified "
+                        "values) or a fragment / scenario .yaml")
         kp.add_argument("--plot", metavar="PNG", help="write measured against fitted to this PNG")
         kp.add_argument("--out", metavar="FRAGMENT.yaml", help="write the identified parameters as a scenario "
                         "fragment (the node's ros__parameters section)")
+        kp.add_argument("--h", type=float, help="sample step [s] (default: the log-time step of "
+                        + ("damper/force)" if kind == "damper" else "landing/strut_displacement)"))
+        kp.add_argument("--align", choices=("auto", "index", "time"), default="auto",
+                        help="index: the k-th message of every topic is sample k; time: interpolate onto a "
+                        "uniform grid; auto (default): index when the topics hold equal message counts")
+        if kind == "strut":
+            kp.add_argument("--isothermal", action="append", metavar="BAG", help="a test simulated with m = 1 "
+                            "(the stationary measurements of Fig. 4-11(a)); repeatable")
         if kind == "damper":
             kp.add_argument("--skip-s", type=float, default=0.1, help="leave the first seconds of each bag out "
                             "of the residual (start-up transient; default 0.1)")
-            kp.add_argument("--h", type=float, help="sample step [s] (default: the log-time step of "
-                            "damper/force)")
-            kp.add_argument("--align", choices=("auto", "index", "time"), default="auto",
-                            help="index: the k-th message of every topic is sample k; time: interpolate onto a "
-                            "uniform grid; auto (default): index when the topics hold equal message counts")
             kp.add_argument("--input-filter-hz", type=float, help="zero-phase low-pass of the recorded "
                             "displacement and velocity (measured, noisy inputs; e.g. 50 for a 25 Hz test)")
     for name, parent in (("actuator", kinds), ("identify-actuator", sub)):

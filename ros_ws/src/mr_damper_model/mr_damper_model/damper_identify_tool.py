@@ -34,8 +34,9 @@ message on a topic belongs to step k), ``"time"`` interpolates every topic onto 
 their common span; ``"auto"`` (default) is ``index`` when the four topics hold the same number of messages
 (a recording that lost none) and ``time`` otherwise.  ``time`` is as good as the receive times: a transport
 latency that differs between topics by a fraction of a step shifts them against each other by that much, which
-``index`` does not see.  ``h`` defaults to the force's :func:`record_step`; give it for a recording whose log
-times are not the sample times (a lockstep graph recorded on the wall clock runs faster than real time).
+``index`` does not see.  ``h`` defaults to the force's :func:`~mr_analysis.signals.record_step`; give it for a
+recording whose log times are not the sample times (a lockstep graph recorded on the wall clock runs faster
+than real time).
 
 Measured inputs.  The model takes x2, v and I as exact (an output-error fit: the noise is in the force).  On
 a displacement-controlled rig that records its digital demand they are; a recorded *measurement* of x2 and v
@@ -67,7 +68,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from mr_analysis import fitting
-from mr_analysis.signals import median_step, on_time_base, read_signals, uniform_times, zero_phase_lowpass
+from mr_analysis.signals import aligned, read_signals, zero_phase_lowpass
 from mr_core.block import ParameterError, resolve_params
 from mr_damper_model.carrera_damper import CarreraDamper
 from mr_damper_model.dynamic_damper import MRDamper
@@ -83,7 +84,6 @@ MODEL_NAMES = {MRDamper: "mr_dynamic", CarreraDamper: "mr_carrera"}
 DEFAULT_PARAMS = ("C_post", "C_pre", "F_y0", "F_ysat", "I_sat", "tau")
 #: never fitted (besides the integer n_sub): x0 is each bag's first displacement
 NOT_FITTED = ("x0",)
-ALIGNMENTS = ("auto", "index", "time")
 
 
 @dataclass
@@ -105,19 +105,7 @@ def load_record(bag: str | pathlib.Path, h: float | None = None, align: str = "a
                 input_filter_hz: float | None = None) -> Record:
     """The four damper topics of ``bag`` on one time base (module docstring, "Time base"), the displacement and
     velocity low-passed (zero phase) at ``input_filter_hz`` if given ("Measured inputs")."""
-    if align not in ALIGNMENTS:
-        raise ValueError(f"align = {align!r} is invalid; allowed: {', '.join(ALIGNMENTS)}")
-    signals = read_signals(bag, TOPICS)
-    counts = {len(s.t) for s in signals.values()}
-    alignment = ("index" if len(counts) == 1 else "time") if align == "auto" else align
-    step = h if h is not None else record_step(signals[FORCE].t, alignment == "index")
-    if not step > 0.0:
-        raise ValueError(f"bag '{bag}': step h = {step!r} s must be > 0 (give h)")
-    if alignment == "index":
-        n = min(counts)
-        values = {t: s.values[:n] for t, s in signals.items()}
-    else:
-        _, values = on_time_base(signals, uniform_times(signals, step))
+    step, alignment, values = aligned(read_signals(bag, TOPICS), FORCE, align, h, str(bag))
     if len(values[FORCE]) < 3:
         raise ValueError(f"bag '{bag}' holds fewer than 3 samples of the damper topics")
     inputs = {t: values[t] for t in INPUTS}
@@ -125,18 +113,6 @@ def load_record(bag: str | pathlib.Path, h: float | None = None, align: str = "a
         for t in KINEMATICS:
             inputs[t] = zero_phase_lowpass(inputs[t], step, input_filter_hz)
     return Record(str(bag), float(step), alignment, inputs, values[FORCE])
-
-
-def record_step(t: np.ndarray, lossless: bool) -> float:
-    """The sample step h of a record with log times ``t`` (s): the least-squares slope of ``t`` against the sample
-    number, so that the receive jitter averages out over the record (the median interval is biased by it, by
-    0.1 % with the jitter of tests/mrs_testing/ros2_record.py).  Message i is sample i of a ``lossless`` record;
-    otherwise each interval counts ``round(dt / median interval)`` samples, so a lost message counts."""
-    if lossless:
-        k = np.arange(len(t), dtype=float)
-    else:
-        k = np.concatenate([[0.0], np.cumsum(np.maximum(np.rint(np.diff(t) / median_step(t)), 1.0))])
-    return float(np.polyfit(k, t, 1)[0])
 
 
 def parse_start(start: str | Mapping | None) -> tuple[type[MRDamper], dict]:

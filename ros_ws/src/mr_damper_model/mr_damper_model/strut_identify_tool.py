@@ -20,8 +20,9 @@ A test starts at rest at full extension (``x = 0``); its mean gas pressure befor
 Sec. 4.5.2 took the initial gas pressure "according to the experimental reading").  Tests listed as *isothermal* (the
 stationary measurements, Fig. 4-11(a)) are simulated with ``m = 1``, as the thesis did; their samples still
 inform every other parameter.  Bags are read with :func:`mr_analysis.signals.read_signals`, so a bag written by
-``mrs run``/``mrs sim`` and one recorded on a rig by ``ros2 bag record`` are read alike; the samples are put on
-the displacement topic's times, whose median interval is the re-simulation step.
+``mrs run``/``mrs sim`` and one recorded on a rig by ``ros2 bag record`` are read alike, and put on one time base
+by :func:`mr_analysis.signals.aligned` (message index when no message was lost, else interpolated in time), whose
+step is the re-simulation step.
 """
 
 from __future__ import annotations
@@ -128,26 +129,23 @@ class Test:
         return np.concatenate([self.pressure_fluid, self.pressure_gas])
 
 
-def load_test(bag: str | pathlib.Path, isothermal: bool = False) -> Test:
-    """A :class:`Test` from a bag (see the module docstring); refuses a bag without the :data:`REQUIRED` topics."""
+def load_test(bag: str | pathlib.Path, isothermal: bool = False, align: str = "auto", h: float | None = None) -> Test:
+    """A :class:`Test` from a bag (see the module docstring; ``align`` and ``h`` as in
+    :func:`mr_analysis.signals.aligned`); refuses a bag without the :data:`REQUIRED` topics."""
     data = signals.read_signals(bag, REQUIRED)
     try:
         data.update(signals.read_signals(bag, (RATE,)))
     except signals.MissingTopicsError:
         pass                                     # a rig that records the stroke only: differentiated below
-    t = data["landing/strut_displacement"].t
-    if t.size < 10:
-        raise ValueError(f"bag '{bag}': {t.size} displacement samples; a test needs at least 10")
-    h = signals.median_step(t)
-    if not h > 0.0:
-        raise ValueError(f"bag '{bag}': the displacement samples are not increasing in time")
-    _, on = signals.on_time_base(data, signals.uniform_times(data, h))
+    step, _, on = signals.aligned(data, "landing/strut_displacement", align, h, str(bag))
     x = on["landing/strut_displacement"]
+    if x.size < 10:
+        raise ValueError(f"bag '{bag}': {x.size} samples; a test needs at least 10")
     if abs(x[0]) > 1e-4:
         raise ValueError(f"bag '{bag}': the test starts at a stroke of {x[0] * 1e3:.2f} mm; a strut test must start "
                          "at rest at full extension (0 mm), where P_a0 is read")
-    rate = on[RATE] if RATE in on else np.gradient(x, h)
-    return Test(pathlib.Path(bag).name, h, x, rate, on["landing/current_cmd"], on["landing/pressure_fluid"],
+    rate = on[RATE] if RATE in on else np.gradient(x, step)
+    return Test(pathlib.Path(bag).name, step, x, rate, on["landing/current_cmd"], on["landing/pressure_fluid"],
                 on["landing/pressure_gas"], isothermal)
 
 
@@ -219,10 +217,12 @@ def fragment(values: Mapping[str, float]) -> dict:
 
 
 def identify_strut(bags: Sequence[str], params: Sequence[str] | None = None, isothermal: Sequence[str] = (),
-                   start: str | None = None, plot: str | None = None, out: str | None = None, progress=None) -> dict:
+                   start: str | None = None, plot: str | None = None, out: str | None = None, align: str = "auto",
+                   h: float | None = None, progress=None) -> dict:
     """The ``mrs identify strut`` verb: load the bags (those in ``isothermal`` too, simulated with m = 1), fit,
     optionally plot measured against fitted pressures and write the fragment; returns the JSON result."""
-    tests = [load_test(b) for b in bags] + [load_test(b, isothermal=True) for b in isothermal]
+    tests = ([load_test(b, align=align, h=h) for b in bags]
+             + [load_test(b, isothermal=True, align=align, h=h) for b in isothermal])
     if not tests:
         raise ValueError("mrs identify strut: give at least one bag")
     begin = _start_values(start)

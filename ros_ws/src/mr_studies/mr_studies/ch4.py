@@ -48,22 +48,30 @@ CHANNELS = {"landing/pressure_fluid": instruments.PRESSURE_ABSOLUTE,
 TRUTH = {**ident.THESIS_MODEL, ident.CHARGE: ident.PARAMETERS[ident.CHARGE].identified}
 
 
-def record(progs: list[Programme], out: pathlib.Path, noise: bool, seed: int, progress=None) -> dict[str, dict]:
-    """Run each programme with the truth and write its bag under ``out``; ``{name: {"bag", "series", "h"}}``."""
-    rng = np.random.default_rng(seed)
+def run_programmes(progs: list[Programme], progress=None) -> dict[str, dict]:
+    """Run each programme with the truth on the offline engine: ``{name: {"series": {topic: (N,)}, "h"}}``."""
     runs = {}
     for prog in progs:
         res = simulate(prog.load())
-        series = {t: np.ravel(res.series[t]) for t in RECORDED}
-        if noise:
-            series.update(instruments.measure_all({t: series[t] for t in CHANNELS}, CHANNELS, rng))
-        bag = out / prog.name
-        with BagWriter(bag) as writer:
-            writer.write_series(series, res.h, {})
-        runs[prog.name] = {"bag": bag, "series": series, "h": res.h}
+        runs[prog.name] = {"series": {t: np.ravel(res.series[t]) for t in RECORDED}, "h": res.h}
         if progress:
             progress.advance()
     return runs
+
+
+def record(runs: dict[str, dict], out: pathlib.Path, noise: bool, seed: int) -> dict[str, dict]:
+    """Write each run as a bag under ``out`` (through the instruments with ``noise``, from ``seed``): the runs
+    with their ``"bag"`` and the ``"series"`` as recorded."""
+    rng = np.random.default_rng(seed)
+    recorded = {}
+    for name, run in runs.items():
+        series = dict(run["series"])
+        if noise:
+            series.update(instruments.measure_all({t: series[t] for t in CHANNELS}, CHANNELS, rng))
+        with BagWriter(out / name) as writer:
+            writer.write_series(series, run["h"], {})
+        recorded[name] = {**run, "series": series, "bag": out / name}
+    return recorded
 
 
 def identify(progs: list[Programme], runs: dict, names=ident.DEFAULT_PARAMS, progress=None) -> dict:
@@ -80,9 +88,12 @@ def run(out: pathlib.Path, duration: float | None = None, show_progress: bool = 
         raise ValueError(f"--coverage {coverage}: the number of seeds must be >= 0")
     out.mkdir(parents=True, exist_ok=True)
     progs = progs or (quick_programmes() if quick else programmes())
-    progress = Progress(len(progs) * (2 + coverage) + 1, "study ch4") if show_progress else None
-    runs = record(progs, out / "bags", noise, seed, progress)
-    fit = identify(progs, runs, progress=_ticker(progress, len(progs)))
+    progress = Progress(len(progs) + FIT_UNITS * (1 + coverage) + 1, "study ch4") if show_progress else None
+    truth = run_programmes(progs, progress)
+    runs = record(truth, out / "bags", noise, seed)
+    ticker = _FitProgress(progress)
+    fit = identify(progs, runs, progress=ticker)
+    ticker.done()
     identified = {n: p["value"] for n, p in fit["parameters"].items()}
     result = {
         "identified": {n: {"value": identified[n], "ci95": fit["parameters"][n]["ci95"],
@@ -93,18 +104,22 @@ def run(out: pathlib.Path, duration: float | None = None, show_progress: bool = 
                        for n in identified},
         "fit": {k: fit[k] for k in ("residual_rms", "n_residuals", "evaluations", "success", "message")},
         "noise": {"enabled": noise, "seed": seed if noise else None,
-                  "pressure": CHANNELS["landing/pressure_fluid"].describe() if noise else None},
+                  "pressure": _channel(CHANNELS["landing/pressure_fluid"]) if noise else None},
         "tests": [{"name": p.name, "kind": p.kind, "h": p.h, "duration_s": p.duration, "bag": str(runs[p.name]["bag"]),
                    "residual_rms_pa": fit["tests"][p.name]} for p in progs],
     }
-    models = {"initial model": ident.INITIAL_MODEL, "identified": {**TRUTH, **identified}}
-    sims = {p.name: {label: ident.simulate(ident.load_test(runs[p.name]["bag"], p.isothermal), [values])
-                     for label, values in models.items()} for p in progs}
-    result["time_constant_ms"] = time_constants(progs, runs)
+    models = {"initial model": ident.INITIAL_MODEL, "identified": {**TRUTH, **identified},
+              "identified, ideal response (tau = 0)": {**TRUTH, **identified, "tau": 0.0}}
+    sims = {}
+    for p in progs:
+        test = ident.load_test(runs[p.name]["bag"], p.isothermal)
+        labels = list(models) if p.kind == "current_step" else list(models)[:2]   # Fig. 4-16's ideal response
+        sims[p.name] = {label: ident.simulate(test, [models[label]]) for label in labels}
+    result["time_constant_ms"] = time_constants(progs, truth)
     result["quasi_steady"] = quasi_steady(progs, runs, sims)
     result["plots"] = [str(p) for p in figures(progs, runs, sims, result, out)]
     if coverage:
-        result["coverage"] = coverage_run(progs, out, coverage, progress)
+        result["coverage"] = coverage_run(progs, truth, out, coverage, progress)
     result["report"] = str(_report(out, result))
     (out / "ch4.json").write_text(json.dumps(result, indent=1))
     if progress:
@@ -112,11 +127,32 @@ def run(out: pathlib.Path, duration: float | None = None, show_progress: bool = 
     return result
 
 
-def _ticker(progress, per_iteration: int):
-    """A progress callback for the fit: one unit per programme's worth of evaluated parameter sets."""
-    if progress is None:
-        return None
-    return lambda sets: progress.advance(0.0 if progress.done >= progress.total - 2 else 0.02 * sets)
+def _channel(instrument: instruments.Instrument) -> dict:
+    """An instrument as JSON: range, bits, LSB and noise (SI)."""
+    return {"name": instrument.name, "range": [instrument.lo, instrument.hi], "bits": instrument.bits,
+            "lsb": instrument.lsb, "noise_rms": instrument.noise_rms, "unit": instrument.unit,
+            "description": instrument.description}
+
+
+class _FitProgress:
+    """Progress of one fit on the study's bar: a unit per simulated parameter set, up to :data:`FIT_UNITS` (a fit
+    from the initial model takes 60-80); :meth:`done` books what is left."""
+
+    def __init__(self, progress) -> None:
+        self.progress, self.used = progress, 0
+
+    def __call__(self, sets: int) -> None:
+        step = min(sets, FIT_UNITS - self.used)
+        self.used += step
+        if self.progress and step > 0:
+            self.progress.advance(step)
+
+    def done(self) -> None:
+        self(FIT_UNITS)
+
+
+#: Progress units of one identification (module :class:`_FitProgress`).
+FIT_UNITS = 80
 
 
 def time_constants(progs: list[Programme], runs: dict) -> dict:
@@ -205,9 +241,12 @@ def _overlay_figure(progs, runs, sims, x_axis, y_axis, title, path) -> pathlib.P
         x, x_label = _axis_values(s, h, x_axis)
         ax.plot(x, _pressure(y_axis, s["landing/pressure_fluid"], s["landing/pressure_gas"]), ".", ms=1.5,
                 color="0.3", label="measured (virtual machine)")
-        for (model, sim), style in zip(sims[prog.name].items(), (":", "-")):
+        for (model, sim), style in zip(sims[prog.name].items(), (":", "-", "--")):
             ax.plot(x, _pressure(y_axis, sim["fluid"][:, 0], sim["gas"][:, 0]), style, lw=1.2, label=model)
         ax.set(xlabel=x_label, ylabel=label, title=prog.name)
+        if prog.kind == "current_step":                      # the transient of Fig. 4-16
+            t0 = prog.machine["t_switch"]
+            ax.set_xlim(t0 - 0.004, t0 + 0.016)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     fig.suptitle(title)
@@ -238,22 +277,20 @@ def _quasi_steady_figure(table: dict, path: pathlib.Path) -> pathlib.Path:
     return path
 
 
-def coverage_run(progs: list[Programme], out: pathlib.Path, seeds: int, progress=None) -> dict:
-    """The share of noisy identifications (seeds 1..``seeds``) whose 95 % interval holds the truth, per
-    parameter, and the largest |estimate - truth| / stderr."""
+def coverage_run(progs: list[Programme], truth: dict, out: pathlib.Path, seeds: int, progress=None) -> dict:
+    """The share of noisy identifications (the runs ``truth`` recorded with seeds 1..``seeds``) whose 95 % interval
+    holds the truth, per parameter, and the largest |estimate - truth| / stderr."""
     hits = {n: 0 for n in ident.DEFAULT_PARAMS}
     worst = {n: 0.0 for n in ident.DEFAULT_PARAMS}
     for seed in range(1, seeds + 1):
-        runs = record(progs, out / f"coverage_seed_{seed}", True, seed)
-        fit = identify(progs, runs)
+        ticker = _FitProgress(progress)
+        fit = identify(progs, record(truth, out / f"coverage_seed_{seed}", True, seed), progress=ticker)
+        ticker.done()
         for n, p in fit["parameters"].items():
             lo, hi = p["ci95"]
             hits[n] += int(lo <= TRUTH[n] <= hi)
             worst[n] = max(worst[n], abs(p["value"] - TRUTH[n]) / p["stderr"])
-        if progress:
-            progress.advance(len(progs))
-    return {"seeds": seeds, "covered_pct": {n: 100.0 * hits[n] / seeds for n in hits},
-            "max_abs_z": worst}
+    return {"seeds": seeds, "covered_pct": {n: 100.0 * hits[n] / seeds for n in hits}, "max_abs_z": worst}
 
 
 def _report(out: pathlib.Path, r: dict) -> pathlib.Path:
