@@ -12,6 +12,7 @@
   <exec_depend>mr_analysis</exec_depend>
   <exec_depend>mr_bringup</exec_depend>
   <exec_depend>landing_impact</exec_depend>
+  <exec_depend>mr_damper_model</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <test_depend>python3-pytest</test_depend>
