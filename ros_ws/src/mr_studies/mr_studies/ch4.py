@@ -247,9 +247,16 @@ def _overlay_figure(progs, runs, sims, x_axis, y_axis, title, path) -> pathlib.P
         if prog.kind == "current_step":                      # the transient of Fig. 4-16
             t0 = prog.machine["t_switch"]
             ax.set_xlim(t0 - 0.004, t0 + 0.016)
+    return _save(fig, axes, title, path)
+
+
+def _save(fig: Figure, axes, title: str | None, path: pathlib.Path) -> pathlib.Path:
+    """Grid and legend on every axis, the title, and the PNG at ``path``."""
+    for ax in axes:
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.suptitle(title)
+        ax.legend(fontsize=6.5)
+    if title:
+        fig.suptitle(title)
     FigureCanvasAgg(fig)
     fig.savefig(path, dpi=110)
     return path
@@ -269,12 +276,7 @@ def _quasi_steady_figure(table: dict, path: pathlib.Path) -> pathlib.Path:
                       label=f"{current} A / 0 A")
     ax.set(xlabel="velocity [m/s]", ylabel="quasi-steady P_2 - P_1 [bar]", title="(a) valve function (Fig. 4-7)")
     ax_r.set(xlabel="velocity [m/s]", ylabel="control ratio dP(I) / dP(0 A)", title="(b) control ratio (Sec. 4.6)")
-    for a in (ax, ax_r):
-        a.grid(alpha=0.3)
-        a.legend(fontsize=6.5)
-    FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=110)
-    return path
+    return _save(fig, (ax, ax_r), None, path)
 
 
 def coverage_run(progs: list[Programme], truth: dict, out: pathlib.Path, seeds: int, progress=None) -> dict:
