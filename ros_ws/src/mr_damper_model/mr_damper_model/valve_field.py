@@ -34,6 +34,7 @@ is a small fraction of the 1.8 ms lag).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 
 import numpy as np
@@ -128,18 +129,29 @@ class ValveField(Block):
 
 def _static_table(params: Mapping) -> tuple[np.ndarray, np.ndarray]:
     """Currents ``0..I_max`` (at least to 1 A, the calibration point) and AD57's ``tau_y(B_f(I))`` there (Pa)."""
-    p = params
+    geometry = tuple(float(params[k]) for k in ("turns", "gap", "core_radius", "flange_height", "mean_diameter",
+                                                  "length", "outer_diameter"))
+    return _table(geometry, max(float(np.max(params["I_max"])), 1.0))
+
+
+@functools.lru_cache(maxsize=64)
+def _table(geometry: tuple[float, ...], i_top: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_static_table` of one geometry (cached: 30 ms to solve, and identification resets the element for
+    every parameter set); the arrays are read-only."""
+    p = dict(zip(("turns", "gap", "core_radius", "flange_height", "mean_diameter", "length", "outer_diameter"),
+                 geometry))
     coil_width = 0.5 * (p["mean_diameter"] - p["gap"]) - p["core_radius"]
     if p["flange_height"] > p["core_radius"] or coil_width <= 0.0:
         raise ParameterError("valve_field: the geometry needs t_b <= t_a and a coil between the core and the gap "
                              "(t_a < (d - h) / 2)")
-    i_top = max(float(np.max(p["I_max"])), 1.0)
     currents = np.linspace(0.0, i_top, _TABLE_POINTS)
     path = steel_path_length(p["length"], p["core_radius"], p["flange_height"], coil_width, p["gap"],
                              p["outer_diameter"])
     b = fluid_flux_density(currents, p["turns"], p["gap"], p["core_radius"], p["flange_height"],
                            p["mean_diameter"], path)
-    return currents, AD57.yield_stress(b)
+    shape = AD57.yield_stress(b)
+    currents.flags.writeable = shape.flags.writeable = False
+    return currents, shape
 
 
 @kernels.kernel
