@@ -1,5 +1,5 @@
-"""``./mrs bench [--json] [--only offline|solve_ivp|convergence|ros]``: the benchmarks of issue 7, figures printed
-as they come.
+"""``./mrs bench [--json] [--only offline|solve_ivp|convergence|landing|ros]``: the benchmarks of issues 7 and 16,
+figures printed as they come.
 
 Every timing is a ratio against a baseline measured in the same run (real time, the middleware's own
 ping-pong); the figures are written to ``bench/results.json`` and, with ``--json``, printed as one object.
@@ -15,6 +15,7 @@ import sys
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 import bench_convergence  # noqa: E402
+import bench_landing  # noqa: E402
 import bench_solve_ivp  # noqa: E402
 
 import bench_offline  # noqa: E402
@@ -22,7 +23,7 @@ import bench_ros  # noqa: E402
 from bench_common import save  # noqa: E402
 
 SUITES = {"offline": bench_offline.run, "solve_ivp": bench_solve_ivp.run, "convergence": bench_convergence.run,
-          "ros": bench_ros.run}
+          "landing": bench_landing.run, "ros": bench_ros.run}
 
 
 def main(argv=None) -> int:

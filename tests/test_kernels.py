@@ -115,6 +115,20 @@ def test_fallbacks_to_numpy():
         simulate(onoff, keep=["plant/no_such_topic"])
 
 
+def test_a_pacer_with_run_flags_ends_the_compiled_loop():
+    """The drop test ends the run at lift-off (``finished``) and exposes its run flags, so its graph runs compiled:
+    to the same last step, with the same histories bit for bit, as the Python loop firing the same kernels."""
+    landing = load_scenario("landing_i23_mr")
+    compiled, observed = simulate(landing), simulate(landing, observe=lambda k, bus: None)
+    assert compiled.backend == "compiled" and set(observed.kernel_nodes) == set(landing.nodes)
+    assert compiled.steps == observed.steps < landing.steps
+    assert compiled.series["landing/tyre_contact"][-1] == 0.0 == observed.series["landing/tyre_contact"][-1]
+    assert compiled.series.keys() == observed.series.keys()
+    for t, v in observed.series.items():
+        np.testing.assert_array_equal(compiled.series[t], v, err_msg=t)
+    assert compiled.metrics == observed.metrics
+
+
 def test_python_loop_fires_blocks_with_kernels_compiled():
     """The Python loop (an observer; a block without a kernel) fires every block that has kernels through them:
     with an observer it is the compiled loop, exactly; beside the numpy controller of the HILS graph it is the

@@ -19,19 +19,22 @@ From then on (2DOF)::
     F_t = c z_w^r  (z_w > 0, else 0)                                       (3-11)
 
 with a constant lift ``L`` (0.67 W for light aircraft, W for transports).  The run ends when the
-tyre leaves the ground (``z_w`` back to 0, Sec. 3.6.1: beyond this point the model is invalid).
+tyre leaves the ground (``z_w`` back to 0, Sec. 3.6.1: beyond this point the model is invalid) or,
+with the parameter ``end = "first_stroke"``, also when the strut tops out first; an impact that
+does not lift off then ends where the drop mass stops descending (``z_p' = 0``: the impact energy
+absorbed, the soft impacts of Sec. 3.6.5), as :func:`monolithic_reference` ends it.
 
 :class:`DropTest` integrates this plant over an exchange step with the strut force held (RK4
 substeps; the lock and lift-off conditions are checked after every substep).  If the strut
 extends back to ``x = 0`` (top-out, e.g. in free flight after lift-off) the masses lock again
 with their common momentum.  :func:`monolithic_reference` solves drop test and strut
-(:mod:`mr_damper_model.oleo_strut`) as one stiff ODE with events, :func:`simulate_coupled`
-runs the two blocks on the project's offline engine (:mod:`mr_sim.engine`), on its exchange schedule (the
-strut force is a state: direct-feedthrough on no input of the same instant, docs/schedule.md).
-Both blocks have compiled kernels (:meth:`DropTest.kernel` and :meth:`DropTest.output_kernel`: the same
-RK4 substeps and events per batch element, with the laws below shared with the numpy step), which the
-engine's Python loop fires (the drop test ends the run at lift-off, so the whole-loop compilation does not
-apply).
+(:mod:`mr_damper_model.oleo_strut`) as one stiff ODE with events, :func:`simulate_drops` (a batch) and
+:func:`simulate_coupled` (one drop) run the two blocks on the project's offline engine (:mod:`mr_sim.engine`),
+on its exchange schedule (the strut force is a state: direct-feedthrough on no input of the same instant,
+docs/schedule.md).  Both blocks have compiled kernels (:meth:`DropTest.kernel` and
+:meth:`DropTest.output_kernel`: the same RK4 substeps and events per batch element, with the laws below
+shared with the numpy step); the plant's per-element run flags (:meth:`DropTest.running_flags`) let the
+engine's compiled loop end the run where ``finished`` would, so a drop runs compiled end to end.
 
 Recommended exchange step: ``h = 2e-4 s`` (5 kHz, :data:`RECOMMENDED_H`) with the strut's default
 10 substeps: the largest of 1e-3, 5e-4, 2e-4, 1e-4 s at which the coupled passive I-23
@@ -109,6 +112,23 @@ def _accelerations(z_w, strut_force_n, locked, g, L, m_p, m_w, c, r):
             kernels.where(locked, a_lock, g - (ft - strut_force_n) / m_w))
 
 
+@kernels.jitable
+def _run_ended(contact, top_out, top_out_ends):
+    """Whether a run ends after a substep (parameter ``end``): the tyre has left the ground or, with
+    ``top_out_ends``, the strut has topped out (back at full extension: the 2DOF phase is over)."""
+    return np.logical_or(np.logical_not(contact), np.logical_and(top_out_ends, top_out))
+
+
+@kernels.jitable
+def _rest_sample(rest, counted, locked, upper_velocity, steps_run):
+    """``rest`` after a step that the run ``counted``: the index ``steps_run`` of the sample just reached if there
+    the drop mass rises (``z_p'`` < 0, m/s down +) in the 2DOF phase and no earlier sample did (``rest`` = -1): the
+    end of the impact stroke; else ``rest`` as it was."""
+    rises = np.logical_and(np.logical_and(counted, rest < 0), np.logical_and(np.logical_not(locked),
+                                                                            upper_velocity < 0.0))
+    return kernels.where(rises, steps_run, rest)
+
+
 def drop_test_rhs(state: Any, strut_force_n: Any, locked: Any, params: Mapping) -> np.ndarray:
     """``d(z_p, z_p', z_w, z_w')/dt`` for the locked (Eq. 3-12) or free (Eqs. 3-9, 3-10) gear.
 
@@ -131,7 +151,8 @@ class DropTest(Block):
     step end: strut stroke and rate (compression +), tyre force and deflection, drop-mass
     displacement, velocity and acceleration (down +, from touchdown; the acceleration with the
     held force) and ``landing/tyre_contact``: 1 from touchdown until the tyre first leaves the
-    ground, then 0 for good (the end of the run, also :attr:`finished`).
+    ground, then 0 for good (the end of the run, :attr:`finished`; with ``end = "first_stroke"`` a
+    top-out ends it too).
     """
 
     NAME = "drop_test"
@@ -157,6 +178,10 @@ class DropTest(Block):
         ParamSpec("g", 9.81, "gravitational acceleration", "m/s^2", 0.0, 100.0),
         ParamSpec("n_sub", 2, "RK4 substeps per exchange step (lock and lift-off checked after each)", "", 1,
                   10000, kind="int", batchable=False),
+        ParamSpec("end", "lift_off", "what ends the run of a batch element: 'lift_off', the tyre leaving the "
+                  "ground (Sec. 3.6.1: beyond it the model is invalid); 'first_stroke', lift-off or the strut topping "
+                  "out, whichever comes first: the 2DOF phase of the first stroke, as the monolithic reference "
+                  "integrates it", kind="str", choices=("lift_off", "first_stroke"), batchable=False),
     )
 
     def _reset(self, params: dict, n: int) -> dict:
@@ -165,12 +190,33 @@ class DropTest(Block):
         self._s = np.stack([np.zeros(n), v0, np.zeros(n), v0.copy()])
         self._locked = np.ones(n, dtype=bool)
         self._contact = np.ones(n, dtype=bool)
+        self._running = np.ones(n, dtype=bool)
+        self._steps_run = np.zeros(n, dtype=np.int64)
+        self._rest = np.full(n, -1, dtype=np.int64)
         return {**self._outputs(), **self.output({"landing/strut_force": np.zeros(n)}, 0.0)}
 
     @property
     def finished(self) -> bool:
-        """True once every tyre of the batch has left the ground after the impact."""
-        return not self._contact.any()
+        """True once the run of every element of the batch has ended (parameter ``end``: at lift-off, or also at
+        top-out)."""
+        return not self._running.any()
+
+    def running_flags(self) -> np.ndarray:
+        """The ``(n,)`` flags, true while an element's run goes on, that :meth:`step` and its kernel update in place
+        (:meth:`mr_core.block.Block.running_flags`: the compiled loop ends the run where :attr:`finished` would)."""
+        return self._running
+
+    @property
+    def end_index(self) -> np.ndarray:
+        """Exchange steps each element took while running: once it has ended, the index of its first sample after
+        the end (the first with the tyre in the air or, ``end``, the strut topped out)."""
+        return self._steps_run.copy()
+
+    @property
+    def rest_index(self) -> np.ndarray:
+        """Index of the first sample at which the drop mass rises in the 2DOF phase, the end of the impact stroke
+        (where the monolithic reference ends an impact that does not lift off), or -1 (not yet)."""
+        return self._rest.copy()
 
     @property
     def locked(self) -> np.ndarray:
@@ -202,7 +248,7 @@ class DropTest(Block):
         }
 
     def _switch(self, force: np.ndarray) -> None:
-        """Unlock at the critical acceleration, re-lock at top-out, latch lift-off."""
+        """Unlock at the critical acceleration, re-lock at top-out, latch lift-off and the end of the run."""
         p, s = self._p, self._s
         unlock = self._locked & (locked_acceleration(s[2], p) <= critical_acceleration(force, p))
         top_out = ~self._locked & (s[0] <= s[2]) & (s[1] < s[3])
@@ -212,6 +258,7 @@ class DropTest(Block):
             s[2] = np.where(top_out, s[0], s[2])
         self._locked[...] = (self._locked & ~unlock) | top_out
         self._contact &= s[2] >= 0.0
+        self._running &= ~_run_ended(self._contact, top_out, self.params["end"] == "first_stroke")
 
     def step(self, inputs: Mapping[str, np.ndarray], h: float) -> dict:
         """Advance ``[t, t + h]`` with the strut force held (RK4 substeps); return the sampled outputs at ``t + h``.
@@ -220,6 +267,8 @@ class DropTest(Block):
         if not h > 0.0:
             raise ValueError(f"{self.NAME}: step length h = {h!r} s must be > 0")
         force = np.asarray(inputs["landing/strut_force"], dtype=float)
+        counted = self._running.copy()
+        self._steps_run += counted
         dt = h / self.params["n_sub"]
         for _ in range(self.params["n_sub"]):
             s, lk, p = self._s, self._locked, self._p
@@ -229,6 +278,7 @@ class DropTest(Block):
             k4 = drop_test_rhs(s + dt * k3, force, lk, p)
             self._s[...] = s + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             self._switch(force)
+        self._rest[...] = _rest_sample(self._rest, counted, self._locked, self._s[1], self._steps_run)
         return self._outputs()
 
     def output_kernel(self, h: float) -> kernels.Kernel:
@@ -240,8 +290,9 @@ class DropTest(Block):
         if not h > 0.0:
             raise ValueError(f"{self.NAME}: step length h = {h!r} s must be > 0")
         data = np.array([np.broadcast_to(self._p[k], (self.n,)) for k in _DATA], dtype=float)
-        return kernels.Kernel(_step_kernel, (self._s, self._locked, self._contact, data,
-                                             np.array([self.params["n_sub"]])))
+        config = np.array([self.params["n_sub"], self.params["end"] == "first_stroke"])
+        return kernels.Kernel(_step_kernel, (self._s, self._locked, self._contact, self._running, self._steps_run,
+                                             self._rest, data, config))
 
 
 #: Rows of the plant data in the kernels' state.
@@ -251,7 +302,7 @@ _DATA = ("g", "L", "m_p", "m_w", "c", "r")
 @kernels.kernel
 def _output_kernel(state, inputs, outputs, h):
     """:meth:`DropTest.output` per batch element: the drop-mass acceleration with the strut force of t_k."""
-    s, locked, _, data, _ = state
+    s, locked, _, _, _, _, data, _ = state
     force, out = inputs[0], outputs[0]
     for i in range(out.size):
         out[i] = _accelerations(s[2, i], force[i], locked[i], data[0, i], data[1, i], data[2, i], data[3, i],
@@ -261,14 +312,17 @@ def _output_kernel(state, inputs, outputs, h):
 @kernels.kernel
 def _step_kernel(state, inputs, outputs, h):
     """:meth:`DropTest.step` per batch element: the same RK4 substeps, events and sampled outputs (numba)."""
-    s, locked, contact, data, config = state
+    s, locked, contact, running, steps_run, rest, data, config = state
     force = inputs[0]
-    n_sub = config[0]
+    n_sub, top_out_ends = config[0], config[1] != 0
     dt = h / n_sub
     half, sixth = 0.5 * dt, dt / 6.0
     for i in range(force.size):
         g, L, m_p, m_w, c, r = data[0, i], data[1, i], data[2, i], data[3, i], data[4, i], data[5, i]
-        f, lk, on = force[i], locked[i], contact[i]
+        f, lk, on, go = force[i], locked[i], contact[i], running[i]
+        counted = go
+        if counted:
+            steps_run[i] += 1
         zp, vp, zw, vw = s[0, i], s[1, i], s[2, i], s[3, i]
         for _ in range(n_sub):
             ap1, aw1 = _accelerations(zw, f, lk, g, L, m_p, m_w, c, r)
@@ -290,8 +344,10 @@ def _step_kernel(state, inputs, outputs, h):
                 zw = zp
             lk = (lk and not unlock) or top_out
             on = on and zw >= 0.0
+            go = go and not _run_ended(on, top_out, top_out_ends)
         s[0, i], s[1, i], s[2, i], s[3, i] = zp, vp, zw, vw
-        locked[i], contact[i] = lk, on
+        locked[i], contact[i], running[i] = lk, on, go
+        rest[i] = _rest_sample(rest[i], counted, lk, vp, steps_run[i])
         outputs[0][i] = zp - zw if not lk else 0.0
         outputs[1][i] = vp - vw if not lk else 0.0
         outputs[2][i] = _tyre_force(zw, c, r)
@@ -316,7 +372,7 @@ class DropRun:
 
     ``series`` is keyed like the topics without ``landing/``, plus ``wheel_velocity``,
     ``strut_work`` (J), the chamber pressures ``P1``, ``P2``, ``dP = P2 - P1`` (Pa) and the valve
-    flow ``Q`` (m^3/s); the coupled run also has ``locked`` (1/0).
+    flow ``Q`` (m^3/s).
     """
 
     t: np.ndarray
@@ -428,44 +484,83 @@ def monolithic_reference(strut_params: Mapping | None, drop_params: Mapping | No
 
 def simulate_coupled(strut_block_params: Mapping | None, drop_params: Mapping | None, h: float = RECOMMENDED_H,
                      tau_y: float = 0.0, t_max: float = 2.0) -> DropRun:
-    """Run :class:`OleoStrut` and :class:`DropTest` on the offline engine until lift-off (batch of one).
-
-    The graph of the landing scenarios (the yield stress held at ``tau_y`` by the open-loop
-    controller) on the engine's exchange schedule: step k, the strut gets the plant's stroke and rate
-    at ``t_k`` and the plant gets the strut force at ``t_k`` (the initial tokens at t0).  The strut
-    work is what the plant feels, ``sum F_k (x_{k+1} - x_k)``; the duration interpolates the lift-off
-    between the last two samples.
-    """
+    """One configuration of :func:`simulate_drops` (batch of one): the drop from touchdown to its end."""
     if any(np.size(v) > 1 for params in (strut_block_params, drop_params) for v in (params or {}).values()):
-        raise ParameterError("simulate_coupled runs one configuration; use the blocks for batches")
-    graph = Graph({"drop_test": Node(DropTest, dict(drop_params or {}), "pacer"),
-                   "strut": Node(OleoStrut, dict(strut_block_params or {})),
-                   "strut_controller": Node(YieldStressController, {"tau_y": float(tau_y)})},
+        raise ParameterError("simulate_coupled runs one configuration; use simulate_drops for batches")
+    return simulate_drops(strut_block_params, drop_params, h, tau_y, t_max)[0]
+
+
+def simulate_drops(strut_block_params: Mapping | None, drop_params: Mapping | None, h: float = RECOMMENDED_H,
+                   tau_y: Any = 0.0, t_max: float = 2.0) -> list[DropRun]:
+    """Run :class:`OleoStrut` and :class:`DropTest` on the offline engine, a batch of drops each to its end.
+
+    The graph of the landing scenarios (the yield stress ``tau_y``, Pa, held by the open-loop controller) on the
+    engine's exchange schedule: step k, the strut gets the plant's stroke and rate at ``t_k`` and the plant gets the
+    strut force at ``t_k`` (the initial tokens at t0).  Any batchable parameter of the two blocks, and ``tau_y``,
+    may be an ``(n,)`` array: the ``n`` drops run as one batch, compiled when every block has kernels, until every
+    element's run has ended (:class:`DropTest` parameter ``end``: at lift-off, or also at top-out) or ``t_max``.
+    A drop ends at lift-off if its tyre left the ground; otherwise (it topped out first, or ran to ``t_max``) at
+    the end of its impact stroke, where the drop mass starts to rise (:attr:`DropTest.rest_index`), as
+    :func:`monolithic_reference` ends it.  Each element's histories stop at its own end, so they are those of its
+    own single run: the kernels advance every element on its own (with numpy, e.g. for a flow element without a
+    kernel, an iteration stops when the whole batch has converged, a difference of rounding).
+
+    Per drop: the topics' histories (``strut_force``, ``pressure_fluid`` = ``P2``, ``pressure_gas`` = ``P1``, ...),
+    the valve flow ``Q`` of the sampled pressures (the flow element's law at ``P_2 - P_1``, Eqs. 3-6/3-8, as
+    :func:`monolithic_reference` defines it), ``wheel_velocity = z_p' - x'``, and the strut work the plant feels,
+    ``sum F_k (x_{k+1} - x_k)``.  The duration interpolates the end (``z_w = 0`` at lift-off, ``z_p' = 0`` at the
+    end of the impact stroke) between the last two samples; ``unlock_s`` is the first sample at which the strut
+    has left full extension (Eq. 3-13).
+    """
+    strut_block_params, drop_params = dict(strut_block_params or {}), dict(drop_params or {})
+    batch = {"drop_test": _arrays(drop_params), "strut": _arrays(strut_block_params),
+             "strut_controller": _arrays({"tau_y": tau_y})}
+    graph = Graph({"drop_test": Node(DropTest, _scalars(drop_params), "pacer"),
+                   "strut": Node(OleoStrut, _scalars(strut_block_params)),
+                   "strut_controller": Node(YieldStressController, _scalars({"tau_y": tau_y}))},
                   h=h, steps=int(np.ceil(t_max / h)))
-    blocks, bus, n = engine.build_blocks(graph)
-    strut, plant = blocks["strut"], blocks["drop_test"]
-    extra = []
+    blocks, bus, n = engine.build_blocks(graph, batch)
+    plant, names = blocks["drop_test"], (*DropTest.OUTPUTS, *OleoStrut.OUTPUTS)
+    result = engine.run(graph, blocks, bus, n, keep=names)
+    series = {t.removeprefix("landing/"): np.reshape(result.series[t], (-1, n)) for t in names}
+    ended = ~plant.running_flags()
+    lifted = ended & (series["tyre_contact"][np.minimum(plant.end_index, result.steps), np.arange(n)] == 0.0)
+    ends = np.where(lifted, plant.end_index, plant.rest_index)
+    if np.any(ends < 0):
+        raise RuntimeError(f"simulate_drops: drop(s) {np.flatnonzero(ends < 0).tolist()} of the batch reached neither "
+                           f"lift-off nor the end of the impact stroke by t_max = {t_max} s")
+    taus = np.broadcast_to(np.asarray(tau_y, dtype=float), (n,))
+    runs = []
+    for i, end in enumerate(ends):
+        data = {name: v[: end + 1, i].copy() for name, v in series.items()}
+        p1, p2 = data["pressure_gas"], data["pressure_fluid"]
+        element = strut_model({k: _element(v, i) for k, v in strut_block_params.items()}).element
+        x, rate, vp = data["strut_displacement"], data["strut_velocity"], data["upper_velocity"]
+        data.update(P1=p1, P2=p2, dP=p2 - p1, Q=element.flow(p2 - p1, taus[i]), wheel_velocity=vp - rate,
+                    strut_work=np.concatenate([[0.0], np.cumsum(data["strut_force"][:-1] * np.diff(x))]))
+        t = np.arange(end + 1) * h
+        # the crossing that ends the drop: z_w = 0 at lift-off, z_p' = 0 at the end of the impact stroke
+        y = data["tyre_deflection"] if lifted[i] else vp
+        moved = np.flatnonzero((x != 0.0) | (rate != 0.0))
+        run = DropRun(t=t, series=data)
+        run.summary = summarize(run, t[-2] + h * y[-2] / (y[-2] - y[-1]), t[moved[0]] if moved.size else t[-1])
+        runs.append(run)
+    return runs
 
-    def record(k, bus):
-        p1, p2 = strut.pressures
-        extra.append([float(plant.wheel_velocity[0]), float(p1[0]), float(p2[0]), float(strut.flow_rate[0]),
-                      float(plant.locked[0])])
 
-    names = (*DropTest.OUTPUTS, *OleoStrut.OUTPUTS)
-    result = engine.run(graph, blocks, bus, n, keep=names, observe=record)
-    if not plant.finished:
-        raise RuntimeError(f"simulate_coupled: no lift-off by t_max = {t_max} s")
-    data = {t.removeprefix("landing/"): result.series[t] for t in names}
-    data.update(zip(("wheel_velocity", "P1", "P2", "Q", "locked"), np.array(extra).T))
-    x = data["strut_displacement"]
-    data["strut_work"] = np.concatenate([[0.0], np.cumsum(data["strut_force"][:-1] * np.diff(x))])
-    data["dP"] = data["P2"] - data["P1"]
-    t = np.arange(x.size) * h
-    z = data["tyre_deflection"]
-    duration = t[-2] + h * z[-2] / (z[-2] - z[-1])
-    run = DropRun(t=t, series=data)
-    run.summary = summarize(run, duration, t[np.argmin(data["locked"])])
-    return run
+def _scalars(params: Mapping) -> dict:
+    """The parameters of one value (scalars and strings): the graph's node parameters."""
+    return {k: v for k, v in params.items() if np.ndim(v) == 0}
+
+
+def _arrays(params: Mapping) -> dict:
+    """The ``(n,)`` array parameters: the engine's batch overrides."""
+    return {k: np.asarray(v, dtype=float) for k, v in params.items() if np.ndim(v) == 1}
+
+
+def _element(value: Any, i: int) -> Any:
+    """Batch element ``i`` of a parameter (an ``(n,)`` array's item; a scalar or string as it is)."""
+    return value[i] if np.ndim(value) == 1 else value
 
 
 def energy_balance(run: DropRun, drop_params: Mapping | None) -> dict[str, Any]:

@@ -16,6 +16,7 @@ from landing_impact.drop_test import (
     locked_acceleration,
     monolithic_reference,
     simulate_coupled,
+    simulate_drops,
 )
 from mr_core.block import ParameterError
 from mr_damper_model.oleo_strut import FLOW_ELEMENTS, STRUT_PRESETS, OleoStrut
@@ -140,6 +141,36 @@ def test_lower_bulk_modulus_lower_damping_force_larger_stroke():
     assert np.all(np.diff(peak_fh) < 0.0) and np.all(np.diff(peak_f) < 0.0) and np.all(np.diff(max_x) > 0.0)
     single = simulate_coupled({**STRUT, "beta": 0.3e9}, DROP, RECOMMENDED_H).summary
     assert single["peak_force_N"] == pytest.approx(peak_f[-1], rel=1e-12)
+
+
+def test_batch_elements_are_their_single_runs():
+    """A batch of drops that lift off at different times: each element's histories end at its own lift-off and are
+    its single run's exactly (the compiled loop runs until the last lifts off; the kernels advance each alone)."""
+    c_d = np.array([0.45, 0.52, 0.6])
+    batch = simulate_drops({**STRUT, "C_d": c_d}, DROP, RECOMMENDED_H)
+    assert len({run.t.size for run in batch}) == 3
+    for cd, run in zip(c_d, batch):
+        one = simulate_coupled({**STRUT, "C_d": cd}, DROP, RECOMMENDED_H)
+        assert run.summary == one.summary and run.series.keys() == one.series.keys()
+        for name, values in one.series.items():
+            np.testing.assert_array_equal(run.series[name], values, err_msg=name)
+        assert run.series["tyre_contact"][-1] == 0.0 and np.all(run.series["tyre_contact"][:-1] == 1.0)
+
+
+def test_first_stroke_ends_an_impact_that_tops_out_where_the_reference_does():
+    """A very soft impact (284 kg, 1 m/s) tops out before its tyre lifts off: the reference ends it where the drop
+    mass stops descending, and so does the engine with ``end = first_stroke``; run on to lift-off (the default
+    ``end``), the drop goes on through the top-out to a lift-off about twice as late."""
+    soft = {**DROP, "m_p": 284.0, "V_sink": 1.0}
+    ref = monolithic_reference(STRUT, soft)
+    first, through = (simulate_coupled(STRUT, {**soft, "end": end}, RECOMMENDED_H)
+                      for end in ("first_stroke", "lift_off"))
+    for key in ("peak_force_N", "max_stroke_m", "duration_s"):
+        assert first.summary[key] == pytest.approx(ref.summary[key], rel=5e-3), key
+    vp = first.series["upper_velocity"]
+    assert vp[-1] < 0.0 <= vp[-2] and first.series["tyre_contact"][-1] == 1.0
+    assert through.summary["duration_s"] > 2.0 * ref.summary["duration_s"]
+    assert through.series["tyre_contact"][-1] == 0.0
 
 
 def test_locked_until_critical_acceleration(reference, coupled):

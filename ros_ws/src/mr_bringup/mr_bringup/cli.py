@@ -168,7 +168,7 @@ def cmd_drop(args) -> dict:
     from landing_impact.drop_tool import drop, plot_drop
 
     summary, run = drop(args.preset, args.strut, args.gap_mm, args.yield_kpa, args.sink, args.mass, args.cd,
-                        args.bulk_gpa)
+                        args.bulk_gpa, solver=args.solver)
     if args.plot:
         summary["plot"] = str(plot_drop(run, args.plot, f"{args.preset} {args.strut} strut drop"))
     return summary
@@ -315,7 +315,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--plot", help="write the six panels of Fig. 3-13 (the wraps/stages sweep) to this PNG")
 
     sp = verb("drop", cmd_drop, "one landing impact (drop test, Sec. 3.4) of the passive or MR strut, integrated "
-              "as one stiff ODE to tyre lift-off")
+              "as one stiff ODE to tyre lift-off (or on the offline engine)")
     sp.add_argument("--preset", default="i23", help="i23 (Table 3-1) or lst (Table 3-4)")
     sp.add_argument("--strut", default="mr", choices=("mr", "passive"), help="MR valve or passive orifice")
     sp.add_argument("--gap-mm", type=float, help="MR valve gap [mm] (default: the preset's optimised valve)")
@@ -324,6 +324,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--mass", type=float, help="drop mass m_p [kg] (default: the preset's)")
     sp.add_argument("--cd", type=float, help="passive orifice discharge coefficient (default 0.52 for the I-23)")
     sp.add_argument("--bulk-gpa", type=float, help="fluid bulk modulus [GPa] (default 1.7)")
+    sp.add_argument("--solver", choices=("radau", "engine"), default="radau",
+                    help="radau: the monolithic stiff reference (default); engine: the drop-test and strut blocks on "
+                         "the compiled offline engine (50 us MR, 200 us passive exchange step)")
     sp.add_argument("--plot", help="write force/time and force/displacement (Figs. 3-10, 3-12) to this PNG")
 
     sp = verb("identify-actuator", cmd_identify_actuator, "frequency response of the HILS rig's actuator from a "

@@ -257,6 +257,13 @@ class Block:
         sampled outputs), or ``None`` when the block has none; the engine asks only when kernels are enabled."""
         return None
 
+    def running_flags(self):
+        """For a pacer that can end the run (a ``finished`` property) and has kernels: its ``(n,)`` boolean array,
+        true for the batch elements whose run goes on, that its step kernel updates in place; ``finished`` must be
+        ``not flags.any()``, which the compiled loop then checks after every step.  ``None`` (the default): only
+        the engine's Python loop, through ``finished``, can end the run early."""
+        return None
+
     def output_kernel(self, h: float):
         """The compiled twin of :meth:`output` (a :class:`mr_core.kernels.Kernel` writing the feedthrough
         outputs, state unchanged), or ``None``; needed, besides :meth:`kernel`, by a block with feedthrough outputs."""

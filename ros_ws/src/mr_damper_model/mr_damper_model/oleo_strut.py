@@ -223,9 +223,20 @@ class MRValveElement:
 
     def __init__(self, valve: AnnularValve) -> None:
         self.valve = valve
+        constants = _valve_constants(valve)
+        self._scalar = tuple(map(float, constants)) if all(np.ndim(c) == 0 for c in constants) else None
 
     def flow(self, dP, tau_y):
-        return self.valve.flow_rate(dP, tau_y)
+        """``Q(dP, tau_y)`` (m^3/s) of ``AnnularValve.flow_rate``.  A scalar drop and yield stress of a single valve
+        (the monolithic reference's right-hand side, :func:`strut_rhs`) take the kernels' scalar twin of the law,
+        :func:`_valve_flow`, in Python: the same value bit for bit (test_strut_mr_valve.py) in a tenth of the time
+        of numpy on one element."""
+        if self._scalar is None or np.ndim(dP) or np.ndim(tau_y):
+            return self.valve.flow_rate(dP, tau_y)
+        tau = float(tau_y)
+        if not (tau >= 0.0 and np.isfinite(tau)):
+            mr_valve._yield_stress(tau)                     # raises its error
+        return _valve_flow(float(dP), tau, *self._scalar, mr_valve._STEP_TOL, mr_valve._MAX_ITER)
 
     def pressure_drop(self, Q, tau_y):
         return self.valve.pressure_drop(Q, tau_y)
@@ -520,10 +531,8 @@ class OleoStrut(Block):
             kind = _ORIFICE
             rows[0] = element.k
         elif type(element) is MRValveElement and type(element.valve) is AnnularValve:
-            kind, valve = _MR_VALVE, element.valve
-            rows[:] = [np.broadcast_to(r, (n,)) for r in (
-                valve.active_length, valve.gap, valve.inactive_length / valve.active_length, valve.circumference,
-                valve.gap ** 3, 12.0 * valve.viscosity * valve.active_length)]
+            kind = _MR_VALVE
+            rows[:] = [np.broadcast_to(r, (n,)) for r in _valve_constants(element.valve)]
         else:
             return None
         for name in ("_p1", "_p2", "_x_end", "_q", "_v"):   # own, contiguous: the kernels update them in place
@@ -545,6 +554,13 @@ _GAS_ITERATIONS = 2
 #: in row 0; the MR valve's ``l_a``, ``h``, ``l_i / l_a``, ``b = pi d``, ``h^3``, ``12 mu l_a``.
 _ORIFICE, _MR_VALVE = 0, 1
 _VALVE_ROWS = ("l_a", "h", "ratio", "b", "h3", "r")
+
+
+def _valve_constants(valve: AnnularValve) -> tuple:
+    """The valve data of :func:`_valve_flow` (the rows :data:`_VALVE_ROWS`): ``l_a``, ``h`` (m), ``l_i / l_a``,
+    ``b = pi d`` (m), ``h^3`` (m^3), ``12 mu l_a`` (Pa s m); scalars or ``(n,)`` arrays as the valve's fields."""
+    return (valve.active_length, valve.gap, valve.inactive_length / valve.active_length, valve.circumference,
+            valve.gap ** 3, 12.0 * valve.viscosity * valve.active_length)
 
 
 @kernels.jitable

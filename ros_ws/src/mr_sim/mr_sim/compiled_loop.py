@@ -47,7 +47,7 @@ accumulate = lazy_accumulate.compiled
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def loop(k_begin, k_end, steps, h, bus, new, held, states, sampled_rows, token_rows, metric_rows, start, sq, peak,
-         sample, kept_rows, hist):
+         sample, kept_rows, hist, running, ends):
 {views}
     n = bus.shape[1]
     for k in range(k_begin, k_end):
@@ -61,7 +61,14 @@ def loop(k_begin, k_end, steps, h, bus, new, held, states, sampled_rows, token_r
                     sample[j, i] = bus[metric_rows[j], i]
             accumulate(sq, peak, sample)
         if k == steps:
-            break
+            return k
+        if ends:
+            done = True
+            for i in range(running.size):
+                if running[i]:
+                    done = False
+            if done:
+                return k
 {calls}
         for j in token_rows:
             for i in range(n):
@@ -69,6 +76,7 @@ def loop(k_begin, k_end, steps, h, bus, new, held, states, sampled_rows, token_r
         for j in sampled_rows:
             for i in range(n):
                 bus[j, i] = new[j, i]
+    return -1
 '''
 
 _loaded: dict[str, Callable] = {}
@@ -90,11 +98,15 @@ def kernels_of(blocks: dict[str, Block], schedule: Schedule, h: float) -> dict[s
 
 def run(blocks: dict[str, Block], schedule: Schedule, kernels: dict[str, tuple], bus: dict[str, np.ndarray], n: int,
         steps: int, h: float, metrics, keep: list[str],
-        progress: Callable[[int, int], None] | None = None) -> dict[str, np.ndarray]:
+        progress: Callable[[int, int], None] | None = None,
+        running: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Run steps 0..``steps`` compiled; returns the histories of ``keep``, shape ``(steps + 1, n)``.
 
     ``kernels`` as :func:`kernels_of` gives them.  ``metrics`` is updated in place; the blocks' states are
-    advanced in place (they may go on with their numpy ``step``).
+    advanced in place (they may go on with their numpy ``step``).  ``running``: the pacer's
+    :meth:`~mr_core.block.Block.running_flags`, updated in place by its step kernel; the run then ends at the
+    first step k at which none is true (sample k is the last, as the Python loop ends on ``finished``), and the
+    histories have ``metrics.k`` rows, one per sample run.
     """
     names = list(bus)
     row = {t: i for i, t in enumerate(names)}
@@ -130,15 +142,20 @@ def run(blocks: dict[str, Block], schedule: Schedule, kernels: dict[str, tuple],
     sample = np.empty_like(metrics.sq)
     states = tuple((kernels[name][0].state if kernels[name][0] is not None else (), kernels[name][1].state)
                    for name in schedule.nodes)
+    flags = np.ones(1, dtype=np.bool_) if running is None else running
     chunk = max(1, (steps + 1) // 100) if progress else steps + 1
+    done = 0
     for k_begin in range(0, steps + 1, chunk):
         k_end = min(steps + 1, k_begin + chunk)
-        loop(k_begin, k_end, steps, h, cur, new, held, states, sampled_rows, token_rows, metric_rows, metrics.start,
-             metrics.sq, metrics.peak, sample, kept_rows, hist)
-        metrics.absorb(k_end - k_begin)
+        last = loop(k_begin, k_end, steps, h, cur, new, held, states, sampled_rows, token_rows, metric_rows,
+                    metrics.start, metrics.sq, metrics.peak, sample, kept_rows, hist, flags, running is not None)
+        done = k_end if last < 0 else last + 1
+        metrics.absorb(done - k_begin)
         if progress:
-            progress(min(k_end, steps), steps)
-    return {t: hist[:, j, :] for j, t in enumerate(keep)}
+            progress(min(done, steps), steps)
+        if last >= 0:
+            break
+    return {t: hist[:done, j, :] for j, t in enumerate(keep)}
 
 
 def _compiled(fns: list[tuple], wiring: list[tuple], evaluations: list[tuple[int, list[int]]]) -> Callable:

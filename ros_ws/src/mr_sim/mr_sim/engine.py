@@ -13,12 +13,14 @@ thousand configurations as one batch.  Histories are kept only for the topics as
 The graph is any :class:`mr_sim.graph.GraphLike` (a :class:`mr_sim.graph.Graph`, or a scenario of
 ``mr_bringup``): the engine imports no model package and no rclpy, so any package can run blocks on
 it.  :func:`simulate` is :func:`build_blocks` then :func:`run`; a caller that wants to read the blocks'
-own state while the run goes (e.g. the drop tool's pressures) calls the two itself.
+own state during or after the run (e.g. where each drop of a batch ended) calls the two itself.
 
 When every block has a compiled kernel (:mod:`mr_core.kernels`, numba) the same loop runs
-compiled (:mod:`mr_sim.compiled_loop`), tens of times faster at small batches.  Otherwise -- a block
-without a kernel, an ``observe`` callback, or a pacer that can end the run (``finished``, e.g. the
-drop test) -- the Python loop runs, and it fires every block that has kernels through them (its output
+compiled (:mod:`mr_sim.compiled_loop`), tens of times faster at small batches; a pacer that can end the
+run (``finished``) ends the compiled loop too if it exposes its per-element flags
+(:meth:`~mr_core.block.Block.running_flags`, e.g. the drop test at lift-off).  Otherwise -- a block
+without a kernel, an ``observe`` callback, or a pacer that ends the run through ``finished`` only (e.g. the
+strut test machine) -- the Python loop runs, and it fires every block that has kernels through them (its output
 kernel for ``output``, its step kernel for ``step``, on float64 contiguous ``(n,)`` arrays as the compiled
 loop and the nodes call kernels) and the others through numpy; the blocks' state arrays are shared with
 their kernels, so what the blocks expose (e.g. the strut's pressures to an observer) is current.
@@ -122,11 +124,13 @@ def run(graph: GraphLike, blocks: dict[str, Block], bus: dict, n: int, keep: Ite
     if schedule is None:
         schedule = schedule_of(graph, {name: b.params for name, b in blocks.items()})
     kernels = None
-    if backend == "auto" and observe is None and not hasattr(pacer, "finished"):
+    running = pacer.running_flags()  # a pacer that ends the run in the compiled loop too (e.g. the drop test)
+    if backend == "auto" and observe is None and (not hasattr(pacer, "finished") or running is not None):
         kernels = compiled_loop.kernels_of(blocks, schedule, h)
     calls = {}
     if kernels is not None:
-        series = compiled_loop.run(blocks, schedule, kernels, bus, n, steps, h, metrics, names, progress)
+        series = compiled_loop.run(blocks, schedule, kernels, bus, n, steps, h, metrics, names, progress, running)
+        steps = metrics.k - 1
     else:
         if backend == "auto" and mr_kernels.ENABLED:
             calls = {name: c for name, c in ((name, _kernel_calls(b, h, n)) for name, b in blocks.items()) if c}
