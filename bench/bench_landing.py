@@ -1,4 +1,4 @@
-"""Landing gear and strut benchmarks (issue 16, item 6): the compiled drop, the landing study, the strut replay.
+"""Landing gear benchmarks (issue 16, item 6): the compiled drop and the landing study (the strut: bench_ch4.py).
 
 * ``landing_drop_engine_s``: the worst-case drop (scenario ``landing_i23_mr``: 473 kg at 2.43 m/s, 55 kPa, h = 50 us)
   on the offline engine, ``simulate`` as ``mrs sim`` calls it (blocks built, the compiled loop run to lift-off,
@@ -6,10 +6,7 @@
   or compiles the loop), and ``landing_drop_realtime_factor``, the simulated drop over that time;
 * ``study_landing_wall_s``: ``mrs study landing`` as a user runs it (a fresh process: imports, the 37 engine drops
   of the sweeps, the one Radau reference, plots and report), the second of two runs (``study_landing_first_wall_s``:
-  the first, which may compile);
-* ``strut_replay_us_per_step``: ``mr_damper_model.oleo_strut.replay`` of the Ch. 4 sine test ``ch4_sine_25mm`` (the
-  prototype's MR valve, 10 substeps, h = 100 us), its recorded stroke, rate and yield stress from a run of the
-  scenario on the engine, best of 5.
+  the first, which may compile).
 
 Each figure is printed with its target beside it (issue 16): the drop under 0.1 s of engine time (at least 2x real
 time), the study under 30 s.  No assertion: the machine's load moves these figures.
@@ -22,11 +19,9 @@ import sys
 import tempfile
 import time
 
-import numpy as np
-
 from bench_common import report
 
-DROP_SCENARIO, REPLAY_SCENARIO = "landing_i23_mr", "ch4_sine_25mm"
+DROP_SCENARIO = "landing_i23_mr"
 DROP_TARGET_S, STUDY_TARGET_S = 0.1, 30.0
 
 
@@ -51,8 +46,7 @@ def _study_wall() -> float:
 
 def run(results: dict) -> None:
     from mr_bringup.scenario import load_scenario
-    from mr_damper_model.oleo_strut import replay
-    from mr_sim.engine import build_blocks, simulate
+    from mr_sim.engine import simulate
 
     print("landing gear", file=sys.stderr)
     drop = load_scenario(DROP_SCENARIO)
@@ -75,18 +69,3 @@ def run(results: dict) -> None:
            f"mrs study landing (fresh process, second run): {walls[1]:.1f} s wall; target < {STUDY_TARGET_S:g} s "
            f"({'met' if walls[1] < STUDY_TARGET_S else 'MISSED'}); first run {walls[0]:.1f} s")
 
-    scenario = load_scenario(REPLAY_SCENARIO)
-    rec = simulate(scenario, keep=["landing/strut_displacement", "landing/strut_velocity", "landing/yield_stress_cmd"])
-    x, v, tau = (np.asarray(rec.series[t]) for t in ("landing/strut_displacement", "landing/strut_velocity",
-                                                      "landing/yield_stress_cmd"))
-
-    def one():
-        strut = build_blocks(scenario)[0]["strut"]    # freshly reset, the scenario's parameters
-        return replay(strut, x, v, tau, scenario.h)
-
-    one()                                            # compile or load
-    replay_wall, _ = _best(one)
-    report(results, "strut_replay_us_per_step", 1e6 * replay_wall / x.size,
-           f"strut replay of {REPLAY_SCENARIO} ({x.size} steps of {scenario.h * 1e6:g} us, MR valve): "
-           f"{1e6 * replay_wall / x.size:.1f} us per step (best of 5, strut reset included) = "
-           f"{x.size * scenario.h / replay_wall:.0f}x real time")

@@ -1,4 +1,4 @@
-"""``./mrs bench [--json] [--only offline|solve_ivp|convergence|landing|ros]``: the benchmarks of issues 7 and 16,
+"""``./mrs bench [--json] [--only offline|solve_ivp|convergence|landing|ch4|ros]``: the benchmarks of issues 7 and 16,
 figures printed as they come.
 
 Every timing is a ratio against a baseline measured in the same run (real time, the middleware's own
@@ -14,6 +14,7 @@ import sys
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
+import bench_ch4  # noqa: E402
 import bench_convergence  # noqa: E402
 import bench_landing  # noqa: E402
 import bench_solve_ivp  # noqa: E402
@@ -23,7 +24,7 @@ import bench_ros  # noqa: E402
 from bench_common import save  # noqa: E402
 
 SUITES = {"offline": bench_offline.run, "solve_ivp": bench_solve_ivp.run, "convergence": bench_convergence.run,
-          "landing": bench_landing.run, "ros": bench_ros.run}
+          "landing": bench_landing.run, "ch4": bench_ch4.run, "ros": bench_ros.run}
 
 
 def main(argv=None) -> int:
