@@ -12,8 +12,9 @@ from mr_bringup.scenario import scenario_names
 from mrs_testing import golden_util
 
 #: Past every suspension scenario's analysis skip (2 s), so RMS and peak are both measured; the drop test
-#: (a stiff numpy loop) only to the first stroke.
-DURATION_S = {"landing_i23_mr": "0.15"}
+#: only to the first stroke, the Ch. 4 strut tests into their first motion.
+DURATION_S = {"landing_i23_mr": "0.15", "ch4_velocity_step": "0.1", "ch4_current_step": "0.12",
+              "ch4_stationary": "0.5", "ch4_sine_25mm": "0.1", "ch4_sine_10mm": "0.1", "ch4_half_sine": "0.1"}
 #: ``fl_rig`` and ``fl_rig_carrera`` drive the damper alone (``mrs tune-fl``); ``mrs sim`` has no metric for them.
 NOT_ANALYSED = {"fl_rig", "fl_rig_carrera"}
 

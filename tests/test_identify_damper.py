@@ -144,17 +144,15 @@ def test_bad_requests_name_what_is_allowed(bag):
         identify_damper([bag], start="C_post=-1")
 
 
-def test_identify_kinds_and_the_actuator_alias(monkeypatch):
+def test_identify_kinds_and_the_actuator_alias():
     parser = cli.build_parser()
     for argv in (["identify", "actuator", "--duration", "2"], ["identify-actuator", "--duration", "2"]):
         args = parser.parse_args(argv)
         assert args.func is cli.cmd_identify_actuator and args.duration == 2.0 and args.backend == "sim"
-    calls = []
-    fake = type("module", (), {"identify_strut": staticmethod(lambda bags, **kw: calls.append((bags, kw)) or {})})
-    monkeypatch.setitem(__import__("sys").modules, "mr_damper_model.strut_identify_tool", fake)
-    args = parser.parse_args(["identify", "strut", "a", "b", "--params", "mu,beta", "--start", "initial"])
-    args.func(args)
-    assert calls == [(["a", "b"], {"params": ["mu", "beta"], "plot": None, "out": None, "start": "initial"})]
+    args = parser.parse_args(["identify", "strut", "a", "b", "--params", "mu,beta", "--start", "initial",
+                              "--isothermal", "c"])
+    assert args.func is cli.cmd_identify_strut and args.bags == ["a", "b"] and args.isothermal == ["c"]
+    assert cli._names(args.params) == ["mu", "beta"]          # the strut verb itself: tests/test_identify_strut.py
 
 
 def test_replay_runs_the_kernels_as_the_numpy_step(run):
