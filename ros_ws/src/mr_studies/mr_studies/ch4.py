@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import pathlib
+import shutil
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -60,9 +61,10 @@ def run_programmes(progs: list[Programme], progress=None) -> dict[str, dict]:
 
 
 def record(runs: dict[str, dict], out: pathlib.Path, noise: bool, seed: int) -> dict[str, dict]:
-    """Write each run as a bag under ``out`` (through the instruments with ``noise``, from ``seed``): the runs
-    with their ``"bag"`` and the ``"series"`` as recorded."""
+    """Write each run as a bag under ``out`` (replacing what an earlier run left there; through the instruments
+    with ``noise``, from ``seed``): the runs with their ``"bag"`` and the ``"series"`` as recorded."""
     rng = np.random.default_rng(seed)
+    shutil.rmtree(out, ignore_errors=True)                 # the study's own bags of an earlier run
     recorded = {}
     for name, run in runs.items():
         series = dict(run["series"])
