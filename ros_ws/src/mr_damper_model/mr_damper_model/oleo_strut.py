@@ -681,7 +681,9 @@ MR_VALVE_PRESETS: dict[str, dict[str, float]] = {
     # Optimised 3-stage I-23 valve, Table 3-3, with AD57 (Table 3-2).
     "i23": dict(l_t=45e-3, D_p=36e-3, n_stages=3, h=0.59e-3, t_a=8.88e-3, t_b=4.44e-3, d=30.72e-3, N=132,
                 mu=0.1, tau_y_max=55e3, rho=3290.0),
-    # Chapter 4 prototype valve, Table 4-1; identified viscosity 0.14 Pa s and 43 kPa at 1 A (Sec. 4.4).
+    # Chapter 4 prototype valve, Table 4-1; identified viscosity 0.14 Pa s and 43 kPa at 1 A (Sec. 4.4), the field
+    # lag tau of Eq. 4-2, 1.8 ms (Sec. 4.5.4): the defaults of mr_damper_model.valve_field.ValveField.  The thesis'
+    # first guesses (0.1 Pa s, 16 kPa, 1.7 GPa, 60 cm^3, m 1.1, no lag) are strut_identify_tool.INITIAL_MODEL.
     "ch4_prototype": dict(l=14e-3, h=0.6e-3, t_a=5.79e-3, t_b=2.89e-3, d=20.42e-3, D_p=28e-3, N=136,
-                          mu=0.14, tau_y_1A=43e3, rho=3290.0),
+                          mu=0.14, tau_y_1A=43e3, tau=1.8e-3, rho=3290.0),
 }

@@ -62,3 +62,14 @@ def test_first_order_lag_eq_4_2():
 def test_bad_geometry_is_refused():
     with pytest.raises(ParameterError, match="t_b <= t_a"):
         ValveField().reset({"flange_height": 6e-3}, 1)
+
+
+def test_defaults_are_the_ch4_prototype_valve():
+    from mr_damper_model.oleo_strut import MR_VALVE_PRESETS
+
+    table = MR_VALVE_PRESETS["ch4_prototype"]
+    defaults = {s.name: s.default for s in ValveField.PARAMS}
+    assert defaults["tau_y_1A"] == table["tau_y_1A"] and defaults["tau"] == table["tau"] == 1.8e-3
+    assert (defaults["turns"], defaults["gap"], defaults["core_radius"], defaults["flange_height"],
+            defaults["mean_diameter"], defaults["length"], defaults["outer_diameter"]) == (
+        table["N"], table["h"], table["t_a"], table["t_b"], table["d"], table["l"], table["D_p"])
