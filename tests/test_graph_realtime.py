@@ -28,12 +28,17 @@ def test_independent_client_sees_graph(domain, tmp_path, process):
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node("observer", context=ctx)
     try:
-        seen_nodes, seen_topics = set(), {}
+        seen_nodes, seen_topics, pubs = set(), {}, {}
         deadline = time.monotonic() + 60
+        # a topic is listed as soon as any endpoint on it is discovered (e.g. the recorder's subscription), its
+        # publisher possibly later on a loaded machine: wait for both, within the deadline
         while time.monotonic() < deadline and proc.poll() is None:
             seen_nodes = {name for name, _ in node.get_node_names_and_namespaces()}
             seen_topics = dict(node.get_topic_names_and_types())
-            if NODES <= seen_nodes and all(topics.absolute(t) in seen_topics for t in QUARTER_CAR_TOPICS):
+            pubs = {t: {i.node_name for i in node.get_publishers_info_by_topic(topics.absolute(t))}
+                    for t in QUARTER_CAR_TOPICS}
+            if (NODES <= seen_nodes and all(topics.absolute(t) in seen_topics for t in QUARTER_CAR_TOPICS)
+                    and all(pubs.values())):
                 break
             time.sleep(0.2)
         print("nodes:", sorted(seen_nodes))
@@ -41,8 +46,7 @@ def test_independent_client_sees_graph(domain, tmp_path, process):
         for topic, (typ, _, _) in QUARTER_CAR_TOPICS.items():
             assert seen_topics[topics.absolute(topic)] == [typ], topic
         for topic in QUARTER_CAR_TOPICS:
-            pubs = {i.node_name for i in node.get_publishers_info_by_topic(topics.absolute(topic))}
-            assert len(pubs) == 1, (topic, pubs)
+            assert len(pubs[topic]) == 1, (topic, pubs[topic])
         pids = {n: _pids(f"__node:={n} ", domain) for n in NODES}
         container = _pids("graph_container", domain)
         print("pids:", pids, "container:", container)
