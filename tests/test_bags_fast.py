@@ -22,6 +22,7 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
 from mr_analysis import bag_repair, cdr_arrays, mcap_reader, mcap_writer, rosbag2_metadata
 from mr_analysis.bags import TYPESTORE, BagWriter, bag_provenance, read_bag, read_bag_generic
+from mr_analysis.signals import read_signals
 from mr_core import topics
 from mr_runtime import cdr
 
@@ -31,8 +32,10 @@ N = 700
 RNG = np.random.default_rng(7)
 SERIES = {"road/displacement": RNG.standard_normal(N), "plant/body_acceleration": 1e6 * RNG.standard_normal(N),
           "damper/force": 1e3 * RNG.standard_normal(N), "plant/tyre_force": RNG.standard_normal(N),
-          "/clock": np.arange(N) * H}
-FRAMES = {"damper/force": "damper", "plant/tyre_force": "plant_quarter_car"}
+          "sensors/body_imu": 9.80665 + 3.0 * RNG.standard_normal(N), "/clock": np.arange(N) * H}
+FRAMES = {"damper/force": "damper", "plant/tyre_force": "plant_quarter_car", "sensors/body_imu": "car_sensors"}
+#: a contract topic of each data type (the recorder's encoder takes the type from the topic)
+TOPIC_OF = {topics.FLOAT64: "road/velocity", topics.WRENCH: "damper/force", topics.IMU: "sensors/body_imu"}
 META = {"scenario_yaml": "graph:\n  h: 0.001\n", "seeds": "[1, 2]", "command": "mrs sim quarter_car_onoff",
         "version": "0.1.0", "commit": "abc123", "parameters": "{}", "unicode": "Δt = 1 ms"}
 COMPRESSIONS = ("none", "zstd", "lz4")
@@ -48,9 +51,27 @@ def _message(msgtype: str, value: float, t_ns: int, frame: str):
         return T[msgtype](header=T["std_msgs/msg/Header"](stamp=_time(t_ns), frame_id=frame),
                           wrench=T["geometry_msgs/msg/Wrench"](force=vec(x=0.0, y=0.0, z=value),
                                                                torque=vec(x=0.0, y=0.0, z=0.0)))
+    if msgtype == topics.IMU:  # linear acceleration only: orientation and angular velocity "not provided"
+        vec, marked = T["geometry_msgs/msg/Vector3"], np.zeros(9)
+        marked[0] = -1.0
+        return T[msgtype](header=T["std_msgs/msg/Header"](stamp=_time(t_ns), frame_id=frame),
+                          orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+                          orientation_covariance=marked, angular_velocity=vec(x=0.0, y=0.0, z=0.0),
+                          angular_velocity_covariance=marked.copy(), linear_acceleration=vec(x=0.0, y=0.0, z=value),
+                          linear_acceleration_covariance=np.zeros(9))
     if msgtype == topics.CLOCK:
         return T[msgtype](clock=_time(int(round(value * 1e9))))
     return T[msgtype](data=value)
+
+
+def _imu_is_acceleration_only(msg) -> None:
+    """An Imu of the contract: orientation (identity) and angular velocity marked "not provided", linear
+    acceleration x, y zero, its covariance "unknown" (all 0)."""
+    assert (msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w) == (0.0, 0.0, 0.0, 1.0)
+    assert list(msg.orientation_covariance) == list(msg.angular_velocity_covariance) == [-1.0] + [0.0] * 8
+    assert (msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z) == (0.0, 0.0, 0.0)
+    assert msg.linear_acceleration.x == msg.linear_acceleration.y == 0.0
+    assert list(msg.linear_acceleration_covariance) == [0.0] * 9
 
 
 def _write(path, compression="zstd", series=SERIES, storage="mcap") -> pathlib.Path:
@@ -89,8 +110,7 @@ def test_cdr_arrays_are_serialize_cdr_byte_for_byte(frame):
             want = TYPESTORE.serialize_cdr(_message(msgtype, value, int(stamps[k]), frame), msgtype)
             assert rows[k].tobytes() == want, (msgtype, frame, k)
             if msgtype != topics.CLOCK:  # the recorder's encoder (rclpy's bytes) agrees too
-                assert want == cdr.encode("damper/force" if msgtype == topics.WRENCH else "road/velocity",
-                                          float(values[k]), int(stamps[k]), frame)
+                assert want == cdr.encode(TOPIC_OF[msgtype], float(values[k]), int(stamps[k]), frame)
 
 
 @pytest.mark.parametrize("compression", COMPRESSIONS)
@@ -105,6 +125,10 @@ def test_rosbags_decodes_every_message(bags, compression):
             if conn.msgtype == topics.WRENCH:
                 assert msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec == t_ns
                 got.append((conn.topic, t_ns, msg.wrench.force.z, msg.header.frame_id))
+            elif conn.msgtype == topics.IMU:
+                assert msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec == t_ns
+                _imu_is_acceleration_only(msg)
+                got.append((conn.topic, t_ns, msg.linear_acceleration.z, msg.header.frame_id))
             elif conn.msgtype == topics.CLOCK:
                 got.append((conn.topic, t_ns, msg.clock.sec + msg.clock.nanosec * 1e-9, ""))
             else:
@@ -126,6 +150,10 @@ def test_mcap_readers_decode_every_message(bags, compression):
             if schema.name == topics.WRENCH:
                 assert msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec == message.log_time
                 got.append((channel.topic, message.log_time, msg.wrench.force.z, msg.header.frame_id))
+            elif schema.name == topics.IMU:
+                assert msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec == message.log_time
+                _imu_is_acceleration_only(msg)
+                got.append((channel.topic, message.log_time, msg.linear_acceleration.z, msg.header.frame_id))
             elif schema.name == topics.CLOCK:
                 assert msg.clock.sec * 1_000_000_000 + msg.clock.nanosec == message.log_time
                 got.append((channel.topic, message.log_time, msg.clock.sec + msg.clock.nanosec * 1e-9, ""))
@@ -161,6 +189,17 @@ def test_read_bag_is_the_same_for_every_compression_and_equals_the_generic_reade
     for topic, values in SERIES.items():
         np.testing.assert_array_equal(data[topic.lstrip("/")][0], t)
         np.testing.assert_array_equal(data[topic.lstrip("/")][1], t if topic == "/clock" else values)
+
+
+def test_read_signals_gives_every_data_type(bags):
+    """mr_analysis.signals (message by message, rosbags) reads the value of every data type: Float64 data,
+    WrenchStamped force.z, Imu linear_acceleration.z."""
+    data = [t for t in SERIES if t != "/clock"]
+    assert {topics.msg_type(t) for t in data} == set(TOPIC_OF)
+    got = read_signals(bags["zstd"], data)
+    for topic in data:
+        np.testing.assert_array_equal(got[topic].values, SERIES[topic])
+        np.testing.assert_array_equal(got[topic].t, np.rint(np.arange(N) * H * 1e9) * 1e-9)
 
 
 def _record(path: pathlib.Path, kill_copy: pathlib.Path) -> tuple[dict[str, list], dict[str, int]]:
@@ -228,14 +267,19 @@ def test_the_recorders_path_reads_fast_and_repairs(tmp_path, monkeypatch):
 def test_foreign_bags_fall_back_and_still_read(tmp_path):
     """A rosbags-written bag whose frame_id changes length (as a real rig's might) and a sqlite3 bag."""
     foreign = tmp_path / "foreign"
-    force = SERIES["damper/force"]
+    force, accel = SERIES["damper/force"], SERIES["sensors/body_imu"]
     with Writer(foreign, version=9, storage_plugin=StoragePlugin.MCAP) as w:
-        conn = w.add_connection("/damper/force", topics.WRENCH, typestore=TYPESTORE)
-        for k, value in enumerate(force):
-            w.write(conn, k * 1_000_000, TYPESTORE.serialize_cdr(
-                _message(topics.WRENCH, float(value), k * 1_000_000, f"node{k}"), topics.WRENCH))
+        conns = {topics.WRENCH: w.add_connection("/damper/force", topics.WRENCH, typestore=TYPESTORE),
+                 topics.IMU: w.add_connection("/sensors/body_imu", topics.IMU, typestore=TYPESTORE)}
+        for k, (f, a) in enumerate(zip(force, accel)):
+            for msgtype, value in ((topics.WRENCH, f), (topics.IMU, a)):
+                w.write(conns[msgtype], k * 1_000_000, TYPESTORE.serialize_cdr(
+                    _message(msgtype, float(value), k * 1_000_000, f"node{k}"), msgtype))
     assert mcap_reader.read_fixed(foreign, rosbag2_metadata.read(foreign)) is None
-    np.testing.assert_array_equal(read_bag(foreign)["damper/force"][1], force)
+    data = read_bag(foreign)
+    np.testing.assert_array_equal(data["damper/force"][1], force)
+    np.testing.assert_array_equal(data["sensors/body_imu"][1], accel)
+    np.testing.assert_array_equal(data["sensors/body_imu"][0], np.arange(N) * 1_000_000 * 1e-9)
     assert bag_provenance(foreign) == {}
 
     sqlite = _write(tmp_path / "sqlite", None, storage="sqlite3")

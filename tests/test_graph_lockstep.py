@@ -7,7 +7,7 @@ import pytest
 from mr_analysis.bags import read_bag
 from mr_bringup.scenario import load_scenario
 from mr_core import topics
-from mrs_testing.graph_util import mrs_json, needs_install
+from mrs_testing.graph_util import NOT_QUARTER_CAR, mrs_json, needs_install
 
 pytestmark = [needs_install, pytest.mark.graph]
 DURATION = "3.0"
@@ -69,7 +69,7 @@ def test_bags_equal_sample_by_sample(runs):
     s, s_types = read_bag(offline["bag"], with_types=True)
     c = read_bag(compiled["bag"])
     contract = set(load_scenario("quarter_car_onoff").topics()) | {"clock"}
-    assert contract == {t for t in topics.TOPICS if not t.startswith("landing/")} | {"clock"}
+    assert contract == {t for t in topics.TOPICS if not t.startswith(NOT_QUARTER_CAR)} | {"clock"}
     assert set(s) == contract
     assert set(g) == contract
     for topic in contract:

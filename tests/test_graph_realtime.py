@@ -9,11 +9,11 @@ import pytest
 import rclpy
 
 from mr_core import topics
-from mrs_testing.graph_util import isolated_env, needs_install
+from mrs_testing.graph_util import NOT_QUARTER_CAR, isolated_env, needs_install
 
 pytestmark = [needs_install, pytest.mark.graph]
 NODES = {"road", "plant", "damper", "controller", "recorder"}
-QUARTER_CAR_TOPICS = {t: spec for t, spec in topics.TOPICS.items() if not t.startswith("landing/")}
+QUARTER_CAR_TOPICS = {t: spec for t, spec in topics.TOPICS.items() if not t.startswith(NOT_QUARTER_CAR)}
 
 
 @pytest.mark.timeout(180)

@@ -13,9 +13,10 @@ import pathlib
 import pytest
 
 SRC = pathlib.Path(__file__).resolve().parent.parent / "ros_ws" / "src"
-MODELS = {"road_profile", "suspension_plant", "mr_damper_model", "mr_controllers", "landing_impact", "hils_bridge"}
-ROS = {"rclpy", "std_msgs", "geometry_msgs", "diagnostic_msgs", "lifecycle_msgs", "rosgraph_msgs", "std_srvs",
-       "builtin_interfaces", "rcl_interfaces", "launch", "launch_ros", "ament_index_python", "rosbag2_py"}
+MODELS = {"road_profile", "suspension_plant", "mr_damper_model", "mr_controllers", "mr_estimation", "landing_impact",
+          "hils_bridge"}
+ROS = {"rclpy", "std_msgs", "geometry_msgs", "sensor_msgs", "diagnostic_msgs", "lifecycle_msgs", "rosgraph_msgs",
+       "std_srvs", "builtin_interfaces", "rcl_interfaces", "launch", "launch_ros", "ament_index_python", "rosbag2_py"}
 PLOTS = {"matplotlib"}
 ABOVE = {"mr_runtime", "mr_bringup", "mr_studies"}
 #: A block may find the files its package ships (a calibration table) through the ament index, which is

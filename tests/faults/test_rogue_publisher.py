@@ -16,7 +16,7 @@ from rclpy.executors import SingleThreadedExecutor
 from mr_core import topics
 from mr_runtime import ros_io
 from mrs_testing.faults_util import finish, record_fault, start_run, wait_recording
-from mrs_testing.graph_util import needs_install
+from mrs_testing.graph_util import NOT_QUARTER_CAR, needs_install
 
 pytestmark = [needs_install, pytest.mark.graph]
 GARBAGE = (math.nan, math.inf, -math.inf, 1e300, -1e300, 1e12)
@@ -61,7 +61,7 @@ def test_rogue_publisher_on_every_input(domain, tmp_path, process):
         return on
 
     for t in topics.TOPICS:
-        if not t.startswith("landing/"):
+        if not t.startswith(NOT_QUARTER_CAR):
             node.create_subscription(ros_io.msg_class(t), t, watch(t), q)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)

@@ -46,3 +46,8 @@ def call(node, srv_type, name, request, timeout=20.0):
     executor.remove_node(node)
     assert future.done(), f"no answer from {name}"
     return future.result()
+
+
+#: Prefixes of the contract topics that a plain quarter-car graph does not have (the landing gear's, the sensors' and
+#: the estimator's).
+NOT_QUARTER_CAR = ("landing/", "sensors/", "estimator/")

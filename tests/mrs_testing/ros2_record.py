@@ -17,7 +17,7 @@ rosbag2 sources, branch jazzy: ``rosbag2_storage_mcap/src/mcap_storage.cpp``, ``
   ``/events/write_split`` (rosbag2_interfaces/msg/WriteSplitEvent, no message without a split);
 * log times = receive times on the wall clock: sample k published at ``t0 + k h`` reaches the recorder
   after a latency of its own, independent per topic and message (a fixed per-topic transport delay plus
-  exponential jitter), in order per topic; the WrenchStamped header carries the publisher's sample time.
+  exponential jitter), in order per topic; the WrenchStamped (Imu) header carries the publisher's sample time.
 
 What differs from a real recording: the MCAP message's publish time equals its log time (rosbag2 writes the
 publisher's source timestamp there), channels carry no ``topic_type_hash`` metadata entry, and messages are
@@ -81,6 +81,14 @@ def _data_message(topic: str, value: float, t_ns: int, frame: str):
         return T["geometry_msgs/msg/WrenchStamped"](
             header=T["std_msgs/msg/Header"](stamp=_stamp(t_ns), frame_id=frame),
             wrench=T["geometry_msgs/msg/Wrench"](force=vec(x=0.0, y=0.0, z=value), torque=vec(x=0.0, y=0.0, z=0.0)))
+    if contract.msg_type(topic) == contract.IMU:  # linear_acceleration.z only; the rest "not provided"
+        vec, marked = T["geometry_msgs/msg/Vector3"], np.zeros(9)
+        marked[0] = -1.0
+        return T["sensor_msgs/msg/Imu"](
+            header=T["std_msgs/msg/Header"](stamp=_stamp(t_ns), frame_id=frame),
+            orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0), orientation_covariance=marked,
+            angular_velocity=vec(x=0.0, y=0.0, z=0.0), angular_velocity_covariance=marked.copy(),
+            linear_acceleration=vec(x=0.0, y=0.0, z=value), linear_acceleration_covariance=np.zeros(9))
     return T["std_msgs/msg/Float64"](data=value)
 
 

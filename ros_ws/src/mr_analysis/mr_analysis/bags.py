@@ -142,9 +142,9 @@ class BagWriter:
     def write_series(self, series: dict[str, np.ndarray], h: float, frames: dict[str, str]) -> None:
         """Write histories (sample k of every topic at k h [s]), ordered by time as a recorder would.
 
-        Every topic is a contract topic of fixed layout (Float64, WrenchStamped: the value is force.z, the header
-        stamp the log time; Clock: the value [s] is its time) with one sample per step.  ``frames`` gives the
-        header frame_id of stamped topics (the publishing node's name).
+        Every topic is a contract topic of fixed layout (Float64; WrenchStamped, Imu: the value is force.z,
+        linear_acceleration.z, the header stamp the log time; Clock: the value [s] is its time) with one sample
+        per step.  ``frames`` gives the header frame_id of stamped topics (the publishing node's name).
         """
         if not series:
             return
@@ -174,9 +174,9 @@ def bag_provenance(path: str | pathlib.Path) -> dict[str, str]:
 def read_bag(path: str | pathlib.Path, with_types: bool = False):
     """Read the contract topics of a bag: ``{topic: (t_s, values)}`` (topic without slash).
 
-    WrenchStamped gives ``force.z``, Clock its time in seconds; diagnostics are skipped.  With ``with_types``
-    also return ``{topic: msgtype}`` for every connection (diagnostics included).  Bags of fixed-layout
-    messages are read with numpy, any other message by message (module docstring).
+    WrenchStamped gives ``force.z``, Imu ``linear_acceleration.z``, Clock its time in seconds; diagnostics are
+    skipped.  With ``with_types`` also return ``{topic: msgtype}`` for every connection (diagnostics included).
+    Bags of fixed-layout messages are read with numpy, any other message by message (module docstring).
     """
     path = pathlib.Path(path)
     if not (path / "metadata.yaml").is_file():
@@ -203,6 +203,8 @@ def read_bag_generic(path: pathlib.Path) -> tuple[dict[str, tuple[np.ndarray, np
             msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
             if conn.msgtype == topics.WRENCH:
                 value = msg.wrench.force.z
+            elif conn.msgtype == topics.IMU:
+                value = msg.linear_acceleration.z
             elif conn.msgtype == topics.CLOCK:
                 value = msg.clock.sec + msg.clock.nanosec * 1e-9
             else:

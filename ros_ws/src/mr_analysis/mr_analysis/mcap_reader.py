@@ -6,7 +6,7 @@ strided view (records evenly spaced, as ``BagWriter.write_series`` writes them) 
 order, e.g. a recorder's) into one array per channel, whose fields are then checked and decoded at once.
 It answers only when every message of every channel it reads has the fixed layout of its type
 (:mod:`mr_analysis.cdr_arrays`: one payload size per channel, little-endian CDR, one frame_id length per
-WrenchStamped channel) and the message indexes account for every message the Statistics count; otherwise it
+WrenchStamped or Imu channel) and the message indexes account for every message the Statistics count; otherwise it
 returns None and the caller reads the bag message by message.  Diagnostics channels are skipped.  The result
 is what the generic reader gives, in the same order: per topic, by log time, ties in file order.
 """

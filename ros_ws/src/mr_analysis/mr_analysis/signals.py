@@ -2,10 +2,10 @@
 
 :func:`read_signals` reads chosen topics of a bag written by anything that writes rosbag2 (this
 project's recorder and ``mrs sim``, ``ros2 bag record``, MCAP or sqlite3 storage), through ``rosbags``:
-``std_msgs/msg/Float64`` gives ``data``, ``geometry_msgs/msg/WrenchStamped`` gives ``wrench.force.z``
-(the contract topics, DESIGN 3).  Only the requested topics are decoded; every other connection
-(``/rosout``, ``/parameter_events``, ``/tf``, ``/events/write_split`` of a ``ros2 bag record -a``) is
-skipped without deserialising a message of it.
+``std_msgs/msg/Float64`` gives ``data``, ``geometry_msgs/msg/WrenchStamped`` gives ``wrench.force.z``,
+``sensor_msgs/msg/Imu`` gives ``linear_acceleration.z`` (the contract topics, DESIGN 3).  Only the requested
+topics are decoded; every other connection (``/rosout``, ``/parameter_events``, ``/tf``, ``/events/write_split``
+of a ``ros2 bag record -a``) is skipped without deserialising a message of it.
 
 Times are the bag's *log* times, in seconds from the start of the recording (the earliest start time of the
 bags read; ns precision, which seconds since the epoch in a float64 would lose): the receive time of
@@ -34,7 +34,7 @@ from mr_analysis.bags import TYPESTORE
 from mr_core import topics as contract
 
 #: message type -> the field holding the float it carries
-FIELDS = {contract.FLOAT64: "data", contract.WRENCH: "wrench.force.z"}
+FIELDS = {contract.FLOAT64: "data", contract.WRENCH: "wrench.force.z", contract.IMU: "linear_acceleration.z"}
 DECODERS = {typ: attrgetter(field) for typ, field in FIELDS.items()}
 
 

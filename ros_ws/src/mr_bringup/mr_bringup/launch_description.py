@@ -34,7 +34,8 @@ def node_specs(scenario_name: str, bag: str | None = None, mode: str | None = No
                           parameters=[node_parameters(scenario.nodes[node], scenario, peers, tokens)]))
     for name, spec in scenario.nodes.items():
         specs.append(dict(package=spec.package, executable=spec.executable, name=name, output="screen",
-                          parameters=[node_parameters(spec, scenario, peers, tokens)]))
+                          parameters=[node_parameters(spec, scenario, peers, tokens)],
+                          **({"remappings": list(spec.remap.items())} if spec.remap else {})))
     return specs
 
 

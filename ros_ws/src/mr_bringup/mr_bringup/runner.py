@@ -96,11 +96,12 @@ def peer_counts(scenario: Scenario, recording: bool) -> dict[str, int]:
     """Expected subscriber count of every published topic (consumers + recorder)."""
     counts: dict[str, int] = {}
     for spec in scenario.nodes.values():
-        for t in spec.block_cls.OUTPUTS:
+        for t in spec.outputs:
             counts[topics.absolute(t)] = int(recording)
     for spec in scenario.nodes.values():
-        for t in spec.block_cls.INPUTS:
-            counts[topics.absolute(t)] = counts.get(topics.absolute(t), 0) + 1
+        for t in spec.inputs:
+            if topics.absolute(t) in counts:  # an optional input nobody publishes is not subscribed
+                counts[topics.absolute(t)] += 1
     sources = sum(spec.role == "source" for spec in scenario.nodes.values())
     # /clock: explicit subscriptions (sources, recorder) + every node's sim-time TimeSource.
     counts[topics.CLOCK_TOPIC] = sources + int(recording) + len(scenario.nodes)
@@ -112,19 +113,25 @@ def graph_tokens(scenario: Scenario) -> dict[str, list[str]]:
     its loops of direct-feedthrough blocks, with their publishers' outputs at rest."""
     schedule = schedule_of(scenario)
     at_rest = {}
-    publisher = {t: name for name, spec in scenario.nodes.items() for t in spec.block_cls.OUTPUTS}
+    publisher = {t: name for name, spec in scenario.nodes.items() for t in spec.outputs}
     for name in {publisher[e.topic] for e in schedule.tokens}:
         spec = scenario.nodes[name]
         block = spec.block_cls()
         known = {s.name for s in block.PARAMS}
-        at_rest.update({t: float(v[0]) for t, v in block.reset({k: v for k, v in spec.params.items() if k in known}, 1)
-                        .items()})
+        at_rest.update({spec.wire(t): float(v[0])
+                        for t, v in block.reset({k: v for k, v in spec.params.items() if k in known}, 1).items()})
     return {name: schedule.tokens_of(name, at_rest) for name in scenario.nodes}
+
+
+def remap_args(scenario: Scenario, names) -> list[str]:
+    """ROS remapping arguments of the nodes ``names`` (``graph.remap``): ``-r node:topic:=graph_topic``, each rule
+    for its node only, so one container's arguments hold every node's."""
+    return [a for n in names for t, w in scenario.nodes[n].remap.items() for a in ("-r", f"{n}:{t}:={w}")]
 
 
 def node_parameters(spec: NodeSpec, scenario: Scenario, peers: dict[str, int],
                     tokens: dict[str, list[str]] | None = None) -> dict:
-    outputs = [topics.absolute(t) for t in spec.block_cls.OUTPUTS]
+    outputs = [topics.absolute(t) for t in spec.outputs]
     if spec.role == "pacer":
         outputs.append(topics.CLOCK_TOPIC)
     params = {
@@ -134,6 +141,7 @@ def node_parameters(spec: NodeSpec, scenario: Scenario, peers: dict[str, int],
         "use_sim_time": scenario.mode == "lockstep",
         "lockstep.peers": [f"{t}={peers[t]}" for t in outputs],
         "lockstep.tokens": (tokens or {}).get(spec.name) or [""],
+        "inputs.optional": [t for t in spec.block_cls.OPTIONAL if spec.wire(t) in scenario.topics()] or [""],
         **{k: _ros_value(v) for k, v in spec.params.items()},
     }
     if spec.role == "pacer" or (spec.role == "source" and scenario.mode == "realtime"):
@@ -213,12 +221,13 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
             args += ["--recorder"] if "recorder" in layout[CONTAINER] else []
             pfile = write_params(logs / "container.params.yaml", {n: params[n] for n in layout[CONTAINER]})
             procs[CONTAINER] = _spawn(executable("mr_bringup", "graph_container"),
-                                      [*args, "--ros-args", "--params-file", str(pfile)], logs / "container.log",
-                                      env_of(CONTAINER))
+                                      [*args, "--ros-args", "--params-file", str(pfile),
+                                       *remap_args(scenario, hosted)], logs / "container.log", env_of(CONTAINER))
         for name in layout["own"]:
             exe = (executable("mr_bringup", "bag_recorder") if name == "recorder"
                    else executable(scenario.nodes[name].package, scenario.nodes[name].executable))
-            procs[name] = _spawn(exe, ["--ros-args", "-r", f"__node:={name}", "--params-file", str(pfiles[name])],
+            procs[name] = _spawn(exe, ["--ros-args", "-r", f"__node:={name}", "--params-file", str(pfiles[name]),
+                                       *remap_args(scenario, [name] if name in scenario.nodes else [])],
                                  logs / f"{name}.log", env_of(name, name),
                                  prefix=shlex.split(env.get(f"MRS_PREFIX_{name}", "")))
         where = {**{n: CONTAINER for n in layout[CONTAINER]}, **{n: n for n in layout["own"]}}
@@ -379,7 +388,7 @@ def _with_stall_diagnosis(message: str, procs, scenario: Scenario, logs: pathlib
     waited on but is not itself waiting is where the graph stopped.
     """
     _stop(procs)  # every node exits and writes its summary (a stopped one is killed after the grace period)
-    publisher = {t: n for n, spec in scenario.nodes.items() for t in spec.block_cls.OUTPUTS}
+    publisher = {t: n for n, spec in scenario.nodes.items() for t in spec.outputs}
     waits = {n: (s["steps"], s["waiting"]) for n, s in read_summaries(logs).items() if s.get("waiting")}
     waited_on = {publisher[t]: t for _, lacks in waits.values() for t in lacks if t in publisher}
     roots = sorted(set(waited_on) - set(waits))

@@ -13,6 +13,8 @@ graph:
     damper: hils_bridge/udp_rig_sim          # its params file (e.g. the UDP rig target of the bridge)
   analysis: {skip_s: 2.0}   # metrics ignore the start-up transient
   process: composed         # optional (DESIGN 4): composed (default) | per-node | {controller: own, ...}
+  remap:                    # optional: node -> {its block's topic: the graph topic}, as ROS remapping
+    controller: {plant/body_velocity: estimator/body_velocity}   # (the truth stays on plant/body_velocity)
 road:
   ros__parameters: {model: psd, profile: motorway}
 plant:
@@ -39,12 +41,13 @@ from typing import Any
 import yaml
 
 from mr_bringup.registry import ALTERNATIVES, NODE_KINDS, NodeKind
-from mr_core.block import Block, ParameterError, did_you_mean, resolve_params
+from mr_core.block import Block, ParameterError, check_remap, did_you_mean, resolve_params
 from mr_core.node_params import SCENARIO_NODE_PARAMS
+from mr_sim.graph import Wired
 
 SCENARIO_DIR = pathlib.Path(__file__).resolve().parent.parent / "config" / "scenarios"
 GRAPH_KEYS = {"description", "mode", "h", "duration", "seed", "nodes", "companions", "analysis", "process",
-              "allow_mismatch"}
+              "allow_mismatch", "remap"}
 MODES = ("lockstep", "realtime")
 PROCESS_LAYOUTS = ("composed", "per-node")
 
@@ -54,8 +57,8 @@ class ScenarioError(ValueError):
 
 
 @dataclass
-class NodeSpec:
-    """One node of the graph: what runs, its block and validated parameters."""
+class NodeSpec(Wired):
+    """One node of the graph: what runs, its block, validated parameters and topic remapping (``graph.remap``)."""
 
     name: str
     kind: NodeKind
@@ -63,6 +66,7 @@ class NodeSpec:
     executable: str
     model: str
     params: dict
+    remap: dict = field(default_factory=dict)  # block topic -> graph topic (only the renamed ones)
 
     @property
     def block_cls(self) -> type[Block]:
@@ -114,7 +118,7 @@ class Scenario:
 
     def topics(self) -> list[str]:
         """Every data topic the graph publishes, in node order."""
-        return [t for spec in self.nodes.values() for t in spec.block_cls.OUTPUTS]
+        return [t for spec in self.nodes.values() for t in spec.outputs]
 
 
 def scenario_names(directory: pathlib.Path | None = None) -> list[str]:
@@ -281,6 +285,7 @@ def parse_scenario(doc: dict, path: pathlib.Path, mode=None, duration=None) -> S
         raise ScenarioError(f"{path}: unknown node section(s) {', '.join(unknown)}"
                             f"{did_you_mean(unknown, NODE_KINDS)}; known: {', '.join(NODE_KINDS)}")
     nodes = {name: _node_spec(name, doc[name], executables.get(name), graph, h, path) for name in sections}
+    nodes = _remapped(nodes, graph.get("remap"), f"{where}.remap")
     _check_topology(nodes, path)
     allow = graph.get("allow_mismatch", False)
     if not isinstance(allow, bool):
@@ -315,9 +320,16 @@ def _check_topology(nodes: dict[str, NodeSpec], path) -> None:
         kinds = [n for n, k in NODE_KINDS.items() if k.role == "pacer"]
         raise ScenarioError(f"{path}: a graph needs exactly one plant (pacer) section, one of {', '.join(kinds)}; "
                             f"found {len(pacers)}")
-    published = {t: n for n, spec in nodes.items() for t in spec.block_cls.OUTPUTS}
+    published = {}
+    for n, spec in nodes.items():
+        for t in spec.outputs:
+            if t in published:
+                raise ScenarioError(f"{path}: nodes '{published[t]}' and '{n}' both publish {t}; allowed: one "
+                                    "publisher per topic (graph.remap can rename one)")
+            published[t] = n
     for name, spec in nodes.items():
-        missing = [t for t in spec.block_cls.INPUTS if t not in published]
+        missing = [w for t, w in zip(spec.block_cls.INPUTS, spec.inputs)
+                   if w not in published and t not in spec.block_cls.OPTIONAL]
         if missing:
             raise ScenarioError(f"{path}: node '{name}' ({spec.model}) needs {', '.join(missing)}, which no node "
                                 "of the graph publishes; add the node section that provides it")
@@ -336,7 +348,7 @@ def _check_fit(nodes: dict[str, NodeSpec], path) -> None:
             continue
         for other, target in nodes.items():
             accepts = target.block_cls.accepts()
-            if not accepts or kind in accepts or not set(target.block_cls.INPUTS) & set(spec.block_cls.OUTPUTS):
+            if not accepts or kind in accepts or not set(target.inputs) & set(spec.outputs):
                 continue
             models = [m for m, cls in target.kind.models.items() if kind in cls.accepts()]
             choice = next((s for s in spec.block_cls.PARAMS if s.name == "strategy"), None)
@@ -349,6 +361,25 @@ def _check_fit(nodes: dict[str, NodeSpec], path) -> None:
                 f"{path}: {name} {setting} commands {COMMANDS[kind]}, which {other} model '{target.model}' does not "
                 f"take (it takes {' or '.join(COMMANDS[a] for a in accepts)}); what fits: "
                 f"{'; or '.join(f for f in fits if f)}. Set graph.allow_mismatch: true to run this pair anyway")
+
+
+def _remapped(nodes: dict[str, NodeSpec], remap, where) -> dict[str, NodeSpec]:
+    """``graph.remap``: node section -> {block topic: graph topic}, as ROS remapping renames a node's topics (e.g. a
+    controller reading ``estimator/body_velocity`` as its ``plant/body_velocity``)."""
+    if remap is None:
+        return nodes
+    if not isinstance(remap, dict) or not all(isinstance(m, dict) for m in remap.values()):
+        raise ScenarioError(f"{where} = {remap!r} is invalid; allowed: a mapping from node sections to "
+                            "{block topic: graph topic}")
+    unknown = [n for n in remap if n not in nodes]
+    if unknown:
+        raise ScenarioError(f"{where}: unknown node section(s) {', '.join(map(str, unknown))}"
+                            f"{did_you_mean(list(map(str, unknown)), nodes)}; the graph's nodes: {', '.join(nodes)}")
+    try:
+        return {name: replace(spec, remap=check_remap(spec.block_cls, remap.get(name), f"{where}.{name}"))
+                for name, spec in nodes.items()}
+    except ParameterError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def _executable(text, where) -> tuple[str, str]:

@@ -69,7 +69,7 @@ def soak(minutes: float, scenario_name: str = "quarter_car_onoff", bag: pathlib.
     run = run_graph(scenario, bag, log=log, observe=observe)
     counts = _counts(run.bag)
     summaries = run.summaries
-    publisher = {topics.absolute(t): name for name, spec in scenario.nodes.items() for t in spec.block_cls.OUTPUTS}
+    publisher = {topics.absolute(t): name for name, spec in scenario.nodes.items() for t in spec.outputs}
     expected = {t: summaries[n]["steps_run"] + 1 for t, n in publisher.items() if n in summaries}
     dropped = {t: max(0, n - counts.get(t, 0)) for t, n in expected.items()}
     pacer = next(name for name, spec in scenario.nodes.items() if spec.role == "pacer")

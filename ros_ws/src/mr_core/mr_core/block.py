@@ -40,6 +40,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from mr_core import topics
+
 
 class ParameterError(ValueError):
     """A parameter value that is missing, of the wrong type or outside its allowed range."""
@@ -135,6 +137,44 @@ def resolve_params(specs: tuple[ParamSpec, ...], given: Mapping[str, Any] | None
     return {name: spec.check(given.get(name, spec.default), owner) for name, spec in known.items()}
 
 
+def check_remap(block_cls: type[Block], remap: Mapping[str, str] | None, owner: str = "") -> dict[str, str]:
+    """``remap`` (block topic -> graph topic, as ROS remapping renames a node's topics) checked against
+    ``block_cls``: every key one of its inputs or outputs, every value a contract topic of the same message type
+    (:mod:`mr_core.topics`), no two outputs onto one topic and no input onto an output.  Returns the mapping
+    without identities.
+
+    The block keeps its own names; only the graph (the engine's wiring, the node's publishers and subscriptions)
+    uses the remapped ones, e.g. ``{"plant/body_velocity": "estimator/body_velocity"}`` has a controller read the
+    estimate while the plant's true velocity stays on its own topic."""
+    where = f"{owner}: " if owner else ""
+    if remap is None:
+        return {}
+    if not isinstance(remap, Mapping):
+        raise ParameterError(f"{where}remap = {remap!r} is invalid; allowed: a mapping from the block's topics to "
+                             "graph topics")
+    own = (*block_cls.INPUTS, *block_cls.OUTPUTS)
+    out = {}
+    for mine, theirs in remap.items():
+        if mine not in own:
+            raise ParameterError(f"{where}remap: '{mine}' is not a topic of {block_cls.NAME}{did_you_mean(mine, own)};"
+                                 f" its topics: {', '.join(own)}")
+        if not isinstance(theirs, str) or theirs.lstrip("/") not in topics.TOPICS:
+            raise ParameterError(f"{where}remap: {mine} -> {theirs!r} is invalid; allowed: a contract topic"
+                                 f"{did_you_mean(str(theirs), topics.TOPICS)}")
+        theirs = theirs.lstrip("/")
+        if topics.msg_type(theirs) != topics.msg_type(mine):
+            raise ParameterError(f"{where}remap: {mine} ({topics.msg_type(mine)}) cannot become {theirs} "
+                                 f"({topics.msg_type(theirs)}); allowed: a topic of the same message type")
+        if theirs != mine:
+            out[mine] = theirs
+    outs = [out.get(t, t) for t in block_cls.OUTPUTS]
+    twice = sorted({t for t in outs if outs.count(t) > 1} | (set(outs) & {out.get(t, t) for t in block_cls.INPUTS}))
+    if twice:
+        raise ParameterError(f"{where}remap: {block_cls.NAME} would publish {', '.join(twice)} twice or read its own "
+                             "output; allowed: one output per graph topic, inputs other than its outputs")
+    return out
+
+
 def batch_size(params: Mapping[str, Any], batch: int | None = None) -> int:
     """The batch size implied by array-valued parameters (and an explicit ``batch``)."""
     sizes = {np.size(v) for v in params.values() if isinstance(v, np.ndarray)}
@@ -188,6 +228,9 @@ class Block:
     #: (:meth:`command_kind`): "none" (it works with no command: passive), "current" (an MR coil current),
     #: "force" (a force demand); () = not checked.
     ACCEPTS: ClassVar[tuple[str, ...]] = ()
+    #: Inputs the block can do without: where no node of the graph publishes one, the block reads the value given
+    #: here at every step (e.g. the controller's sensor-fault status, "no fault", in a graph without an estimator).
+    OPTIONAL: ClassVar[dict[str, float]] = {}
 
     @classmethod
     def accepts(cls) -> tuple[str, ...]:

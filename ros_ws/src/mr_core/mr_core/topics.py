@@ -4,15 +4,17 @@ SI units (REP 103), heave up positive.  ``v_rel`` = body velocity - wheel (or ba
 the damper's extension rate; damper force F > 0 resists extension, so F * v_rel > 0 is
 dissipation, and F acts on the body as -F and on the wheel/base as +F.
 
-Every data topic carries one float per exchange step: std_msgs/Float64 ``data`` or
-geometry_msgs/WrenchStamped ``wrench.force.z``.  This module holds names and type *strings*
-only, so pure code (engine, analysis) can use it without rclpy.
+Every data topic carries one float per exchange step: std_msgs/Float64 ``data``,
+geometry_msgs/WrenchStamped ``wrench.force.z`` or sensor_msgs/Imu ``linear_acceleration.z`` (the
+accelerometer's specific force, REP 145; orientation and angular velocity not provided).  This module
+holds names and type *strings* only, so pure code (engine, analysis) can use it without rclpy.
 """
 
 FLOAT64 = "std_msgs/msg/Float64"
 WRENCH = "geometry_msgs/msg/WrenchStamped"
 CLOCK = "rosgraph_msgs/msg/Clock"
 DIAGNOSTICS = "diagnostic_msgs/msg/DiagnosticArray"
+IMU = "sensor_msgs/msg/Imu"
 
 #: topic -> (message type, unit, description)
 TOPICS = {
@@ -41,6 +43,12 @@ TOPICS = {
     "landing/upper_velocity": (FLOAT64, "m/s", "upper mass velocity, downwards positive"),
     "landing/upper_acceleration": (FLOAT64, "m/s^2", "upper mass acceleration, downwards positive"),
     "landing/tyre_contact": (FLOAT64, "", "1 while the tyre is on the ground, 0 after lift-off"),
+    # what a car measures (mr_estimation's sensor node) and what its ECU estimates from it (state_estimator)
+    "sensors/body_imu": (IMU, "m/s^2", "body accelerometer: specific force a + g in linear_acceleration.z (REP 145)"),
+    "sensors/suspension_travel": (FLOAT64, "m", "measured suspension travel (body - wheel displacement)"),
+    "estimator/body_velocity": (FLOAT64, "m/s", "estimated body velocity"),
+    "estimator/wheel_velocity": (FLOAT64, "m/s", "estimated wheel velocity"),
+    "estimator/damper_velocity": (FLOAT64, "m/s", "estimated damper extension rate v_rel"),
 }
 
 CLOCK_TOPIC = "/clock"

@@ -29,7 +29,7 @@ realtime
 
 Inputs arrive in-process (:mod:`mr_runtime.intra_process`, when the publisher is a node of the same
 process) or over DDS.  An input's *age* is the time since its source stamped it: the publication
-time of an in-process sample, the header stamp of a WrenchStamped, and for a Float64 over DDS
+time of an in-process sample, the header stamp of a WrenchStamped or Imu, and for a Float64 over DDS
 the time since it arrived (rclpy's EventsExecutor cannot deliver DDS sample info).
 
 Non-finite or out-of-range inputs are rejected: counted, warned about (throttled), and the
@@ -122,9 +122,26 @@ class BlockNode(Node):
             ros_io.ParameterDescriptor(description="inputs that hold an initial token, 'topic=value' (the schedule "
                                        "puts one where it opens a loop of direct-feedthrough blocks)",
                                        read_only=True)).value
-        self.tokens = dict(_parse_token(t) for t in tokens if t)
         self.block_cls: type[Block] = self.MODELS[node_values["model"]]
-        self.inputs = self.block_cls.INPUTS
+        # the graph's name of each block topic (ROS remapping, ``-r [node:]topic:=graph_topic``): DDS endpoints
+        # follow it in rcl; the in-process bus, the peer counts and the tokens use it here
+        self.wire = {t: self.resolve_topic_name(t).lstrip("/") for t in (*self.block_cls.INPUTS,
+                                                                          *self.block_cls.OUTPUTS)}
+        block_topic = {w: t for t, w in self.wire.items()}
+        self.tokens = {block_topic.get(t, t): v for t, v in (_parse_token(t) for t in tokens if t)}
+        optional = self.declare_parameter(
+            "inputs.optional", [""],
+            ros_io.ParameterDescriptor(description="optional inputs of the block this node subscribes to (the "
+                                       f"others it reads as {self.block_cls.OPTIONAL or 'none'}): "
+                                       f"{', '.join(self.block_cls.OPTIONAL) or 'the block has none'}",
+                                       read_only=True)).value
+        optional = [t for t in optional if t]
+        unknown = sorted(set(optional) - set(self.block_cls.OPTIONAL))
+        if unknown:
+            allowed = ", ".join(self.block_cls.OPTIONAL) or "nothing (the block has no optional inputs)"
+            raise ParameterError(f"{name}: parameter 'inputs.optional' names {', '.join(unknown)}; allowed: {allowed}")
+        self.fixed = {t: v for t, v in self.block_cls.OPTIONAL.items() if t not in optional}  # read, not subscribed
+        self.inputs = tuple(t for t in self.block_cls.INPUTS if t not in self.fixed)
         self.block_params = self._declare(self.block_cls.PARAMS)
         self.feedthrough = self.block_cls.feedthrough_outputs(self.block_params)
         self.sampled = tuple(t for t in self.block_cls.OUTPUTS if t not in self.feedthrough)
@@ -148,7 +165,7 @@ class BlockNode(Node):
         clocked = not self.lockstep and self.ROLE in (Role.PACER, Role.SOURCE)
         self.realtime_schedule = (RealtimeSchedule(self.h, node_values["realtime.max_catchup"], self.steps)
                                   if clocked else None)
-        self.held = {t: 0.0 for t in self.inputs}
+        self.held = {t: 0.0 for t in self.inputs} | self.fixed
         self._source_ns: dict[str, int | None] = {t: None for t in self.inputs}
         self._live: set[str] = set()  # inputs heard from since the run started (start-up is not staleness)
         self.stale_inputs: set[str] = set()
@@ -157,9 +174,9 @@ class BlockNode(Node):
         pub_q = ros_io.qos(self.mode)
         self.pubs = {t: self.create_publisher(ros_io.msg_class(t), t, pub_q) for t in self.block_cls.OUTPUTS}
         self._msgs = {t: ros_io.msg_class(t)() for t in self.block_cls.OUTPUTS}  # built once, reused
-        self._abs = {t: topics.absolute(t) for t in self.block_cls.OUTPUTS}
+        self._abs = {t: topics.absolute(self.wire[t]) for t in self.block_cls.OUTPUTS}
         for t in self.block_cls.OUTPUTS:
-            self.bus.advertise(t, name)
+            self.bus.advertise(self.wire[t], name)
         self.clock_pub = None
         if self.ROLE is Role.PACER and self.lockstep:
             self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK_TOPIC, pub_q)
@@ -226,6 +243,11 @@ class BlockNode(Node):
         """The graph's run is over (the pacer finished): stop stepping and supervising."""
         if self._state in (NodeState.WAITING, NodeState.RUNNING):
             self._state = NodeState.FINISHED
+
+    def _inputs(self, values: dict) -> dict:
+        """The block's inputs of this step: ``values`` and the optional inputs it reads without a subscription,
+        through :meth:`filter_inputs` (a copy: the held values and the queues stay as they are)."""
+        return self.filter_inputs({**values, **self.fixed}) if values or self.fixed else {}
 
     def filter_inputs(self, values: dict) -> dict:
         """Hook for nodes that supervise inputs (e.g. the damper's watchdog); ``values`` is a copy."""
@@ -362,8 +384,10 @@ class BlockNode(Node):
         self._load_kernel()  # compiled (or loaded from numba's cache) before any node of the process runs
 
     def _subscribe(self, topic: str, callback, qos) -> None:
-        if self.bus.is_internal(topic):
-            self.bus.subscribe(topic, self.get_name(), callback)
+        """``topic`` (a block topic, or ``/clock`` and the schedule) in-process or over DDS (where rcl remaps it)."""
+        graph_topic = self.wire.get(topic, topic)
+        if self.bus.is_internal(graph_topic):
+            self.bus.subscribe(graph_topic, self.get_name(), callback)
             return
 
         def on_dds(msg, callback=callback, topic=topic):
@@ -398,7 +422,7 @@ class BlockNode(Node):
             self.lockstep_schedule.push(topic, value)
             self._fire_ready()
         elif self._state is NodeState.RUNNING and self.ROLE is Role.ELEMENT and topic == self.inputs[0]:
-            if self.bus.is_internal(topic):  # fire once the samples published with the trigger are delivered too
+            if self.bus.is_internal(self.wire[topic]):  # fire once the samples published with the trigger are in too
                 self.bus.call_soon(self._fire_held)
             else:
                 self._step(self.held, self.k)
@@ -461,7 +485,7 @@ class BlockNode(Node):
 
     def _output(self, values: dict, outs: tuple[str, ...]) -> None:
         """Publish the feedthrough outputs ``outs`` of step k from ``values``, the inputs of step k."""
-        filtered = self.filter_inputs(dict(values)) if values else {}
+        filtered = self._inputs(values)
         out = self.output_block(filtered)
         if out is not None:
             self._publish({t: out[t] for t in outs}, time.time_ns(), self.k)
@@ -472,7 +496,7 @@ class BlockNode(Node):
         if self.k == 0 and not self.lockstep:  # start-up is not staleness: the initial tokens are as old as the run
             self._source_ns = {t: now_ns for t in self._source_ns}
         if self.lockstep:
-            filtered = self.filter_inputs(dict(values)) if values else {}
+            filtered = self._inputs(values)
         else:
             filtered = self._realtime_outputs(values)
         out = self.step_block(filtered)
@@ -501,7 +525,7 @@ class BlockNode(Node):
         """Realtime: publish the feedthrough outputs of this step from the held inputs, group by group; the
         pacer lets the in-process elements answer each group (e.g. the damper the plant's kinematics) before
         the next, and steps with their answers.  Returns the inputs to step with."""
-        filtered = self.filter_inputs(dict(values)) if values else {}
+        filtered = self._inputs(values)
         out = None
         for outs, _ in self._groups:
             out = self.output_block(filtered) if out is None else out
@@ -553,12 +577,13 @@ class BlockNode(Node):
         if self.clock_pub is not None:
             outputs[topics.CLOCK_TOPIC] = self.clock_pub
         for topic, pub in outputs.items():
+            topic = self.wire.get(topic, topic)
             want = self.peers.get(topics.absolute(topic), 1)
             have = pub.get_subscription_count() + self.bus.subscriber_count(topic)
             if have < want:
                 missing.append(f"{topic} (subscribers {have}/{want})")
         clocked = self.ROLE is Role.SOURCE and self.lockstep
-        for topic in self.inputs + ((topics.CLOCK_TOPIC,) if clocked else ()):
+        for topic in [self.wire[t] for t in self.inputs] + ([topics.CLOCK_TOPIC] if clocked else []):
             if not self.bus.is_internal(topic) and self.count_publishers(topic) < 1:
                 missing.append(f"{topic} (no publisher)")
         return missing
@@ -590,7 +615,8 @@ class BlockNode(Node):
         elif now - self._last_progress > self.timeout:
             waiting = self.lockstep_schedule.waiting_for()
             if waiting and (self.lockstep_schedule.pending() or self.ROLE is Role.PACER):
-                self.waiting = {t: sorted({i.node_name for i in self.get_publishers_info_by_topic(t)})
+                self.waiting = {self.wire[t]: sorted({i.node_name for i in
+                                                      self.get_publishers_info_by_topic(self.wire[t])})
                                 for t in waiting}
                 detail = ", ".join(f"'{t}' from {', '.join(p) or 'no publisher'}" for t, p in self.waiting.items())
                 self.fail(f"step {self.k} did not complete within {self.timeout} s: no message on {detail}")
@@ -687,7 +713,7 @@ class BlockNode(Node):
         if self.waiting:
             return self.waiting
         if self.lockstep and self._state is NodeState.RUNNING:
-            return {t: [] for t in self.lockstep_schedule.waiting_for()}
+            return {self.wire[t]: [] for t in self.lockstep_schedule.waiting_for()}
         return {}
 
     def on_exit(self) -> None:

@@ -8,13 +8,16 @@ from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64
 
 from mr_core import topics
 from mr_core.block import ParamSpec
 
-MSG_CLASSES = {topics.FLOAT64: Float64, topics.WRENCH: WrenchStamped, topics.CLOCK: Clock,
+MSG_CLASSES = {topics.FLOAT64: Float64, topics.WRENCH: WrenchStamped, topics.IMU: Imu, topics.CLOCK: Clock,
                topics.DIAGNOSTICS: DiagnosticArray}
+#: message types whose value goes with a std_msgs/Header (stamp and frame_id)
+STAMPED = (WrenchStamped, Imu)
 
 
 def msg_class(topic: str):
@@ -51,9 +54,11 @@ def latched_qos(depth: int = 1) -> QoSProfile:
 
 
 def to_value(msg) -> float:
-    """The float a contract message carries (a Clock: its time in seconds)."""
+    """The float a contract message carries (a Clock: its time in seconds; an Imu: linear_acceleration.z)."""
     if isinstance(msg, WrenchStamped):
         return msg.wrench.force.z
+    if isinstance(msg, Imu):
+        return msg.linear_acceleration.z
     if isinstance(msg, Clock):
         return msg.clock.sec + msg.clock.nanosec * 1e-9
     return msg.data
@@ -61,20 +66,32 @@ def to_value(msg) -> float:
 
 def source_ns(msg, lockstep: bool) -> int | None:
     """The wall time [ns] the source stamped a sample with, where the message says it: a realtime
-    WrenchStamped's header, a Clock's time; None otherwise (the receiver takes the arrival time)."""
+    WrenchStamped's or Imu's header, a Clock's time; None otherwise (the receiver takes the arrival time)."""
     if isinstance(msg, Clock):
         return msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
-    if isinstance(msg, WrenchStamped) and not lockstep:
+    if isinstance(msg, STAMPED) and not lockstep:
         return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
     return None
 
 
+def mark_imu(msg: Imu) -> Imu:
+    """An Imu that carries linear acceleration only: orientation and angular velocity "not provided"
+    (element 0 of their covariances -1, the sensor_msgs/Imu convention); linear_acceleration_covariance stays
+    all 0, "unknown"."""
+    msg.orientation_covariance[0] = -1.0
+    msg.angular_velocity_covariance[0] = -1.0
+    return msg
+
+
 def fill_msg(msg, value: float, stamp_ns: int, frame_id: str):
     """Put ``value`` (and, with a header, the stamp and frame) into a reused message."""
-    if isinstance(msg, WrenchStamped):
+    if isinstance(msg, STAMPED):
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         msg.header.frame_id = frame_id
-        msg.wrench.force.z = value
+        if isinstance(msg, WrenchStamped):
+            msg.wrench.force.z = value
+        else:
+            mark_imu(msg).linear_acceleration.z = value
     else:
         msg.data = value
     return msg
@@ -94,6 +111,12 @@ def to_msg(topic: str, value: float, t: float, frame_id: str):
         msg.header.stamp = stamp(t)
         msg.header.frame_id = frame_id
         msg.wrench.force.z = value
+        return msg
+    if cls is Imu:
+        msg = mark_imu(Imu())
+        msg.header.stamp = stamp(t)
+        msg.header.frame_id = frame_id
+        msg.linear_acceleration.z = value
         return msg
     return Float64(data=value)
 

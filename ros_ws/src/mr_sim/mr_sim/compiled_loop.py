@@ -115,30 +115,32 @@ def run(blocks: dict[str, Block], schedule: Schedule, kernels: dict[str, tuple],
     histories have ``metrics.k`` rows, one per sample run.
     """
     names = list(bus)
-    row = {t: i for i, t in enumerate(names)}
+    fixed = {t: v for f in schedule.fixed.values() for t, v in f.items()}  # unwired optional inputs: constant rows
+    row = {t: i for i, t in enumerate([*names, *fixed])}
     index = {name: i for i, name in enumerate(schedule.nodes)}
     wiring = []
     for name in schedule.nodes:
-        b, delayed = blocks[name], set(schedule.delayed_inputs(name))
-        wiring.append(([("held" if t in delayed else "bus", row[t]) for t in b.INPUTS],
-                       [row[t] for t in b.OUTPUTS if t not in b.feedthrough]))
+        b, delayed, w = blocks[name], set(schedule.delayed_inputs(name)), lambda t, name=name: schedule.wire(name, t)
+        wiring.append(([("held" if w(t) in delayed else "bus", row[w(t)]) for t in b.INPUTS],
+                       [row[w(t)] for t in b.OUTPUTS if t not in b.feedthrough]))
     # an evaluation writes the rows of its outputs; the kernel's other feedthrough outputs go to scratch rows
-    scratch = len(names)
+    scratch = len(row)
     evaluations = []
     for name, outs in schedule.order:
         rows = []
         for t in blocks[name].feedthrough:
+            t = schedule.wire(name, t)
             rows.append(row[t] if t in outs else scratch)
             scratch += t not in outs
         evaluations.append((index[name], rows))
     loop = _compiled([(kernels[name][0].fn if kernels[name][0] is not None else None, kernels[name][1].fn)
                       for name in schedule.nodes], wiring, evaluations)
     cur = np.empty((scratch, n))
-    for t, v in bus.items():
+    for t, v in [*bus.items(), *fixed.items()]:
         cur[row[t]] = v
     new = cur.copy()
     held = cur.copy()
-    feedthrough = {t for b in blocks.values() for t in b.feedthrough}
+    feedthrough = {schedule.wire(name, t) for name, b in blocks.items() for t in b.feedthrough}
     tokens = {e.topic for e in schedule.tokens}
     sampled_rows = np.array([row[t] for t in names if t not in feedthrough], dtype=np.int64)
     token_rows = np.array([row[t] for t in names if t in tokens], dtype=np.int64)

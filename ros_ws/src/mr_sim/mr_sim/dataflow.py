@@ -20,6 +20,10 @@ Token rules:
   e.g. ``damper/force`` into a controller with ``compute_delay_steps: 0``); a loop with no such
   edge is refused before the run, naming it (:class:`ScheduleError`).
 
+Topics are the graph's names (a node's ``remap`` renames its block's topics, :class:`mr_sim.graph.Wired`):
+:meth:`Schedule.wire` gives a node's graph name of a block topic.  An :attr:`~mr_core.block.Block.OPTIONAL`
+input that no node publishes is not wired; its reader gets the block's value for it (:attr:`Schedule.fixed`).
+
 The offline engine (numpy and compiled loops) and the lockstep nodes (their ``lockstep.tokens``
 parameter, set by the runner from :meth:`Schedule.tokens_of`) use this one derivation, so the
 schedule cannot drift between them.  Pure Python: no rclpy, no model package.
@@ -28,10 +32,10 @@ schedule cannot drift between them.  Pure Python: no rclpy, no model package.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 from mr_core.block import ParameterError, resolve_params
-from mr_sim.graph import GraphLike
+from mr_sim.graph import GraphLike, wired
 
 
 class ScheduleError(ParameterError):
@@ -64,6 +68,12 @@ class Schedule:
     nodes: tuple[str, ...]  # every node, in the graph's order
     tokens: tuple[Edge, ...]  # feedthrough edges that hold a token (the reader gets the sample of step k-1)
     loops: tuple[tuple[Edge, ...], ...]  # the algebraic loops that those tokens open, one per token
+    wires: Mapping[str, Mapping[str, str]] = field(default_factory=dict)  # node -> {block topic: graph topic}
+    fixed: Mapping[str, Mapping[str, float]] = field(default_factory=dict)  # node -> {unwired optional input: value}
+
+    def wire(self, node: str, topic: str) -> str:
+        """The graph topic of ``node``'s block topic ``topic``."""
+        return self.wires.get(node, {}).get(topic, topic)
 
     def delayed_inputs(self, node: str) -> tuple[str, ...]:
         """Inputs of ``node`` that hold a token on a feedthrough edge (read one step late)."""
@@ -86,14 +96,20 @@ class Schedule:
 def schedule_of(graph: GraphLike, batch: Mapping[str, Mapping] | None = None) -> Schedule:
     """The schedule of ``graph`` (with the engine's ``batch`` overrides merged into the parameters)."""
     batch = batch or {}
-    blocks = {}
+    blocks, wires = {}, {}
+    published = {w for spec in graph.nodes.values() for w in wired(spec).outputs}
     for name, spec in graph.nodes.items():
-        cls = spec.block_cls
+        cls, node = spec.block_cls, wired(spec)
         names = {s.name for s in cls.PARAMS}
         given = {k: v for k, v in {**spec.params, **batch.get(name, {})}.items() if k in names}
         ft = cls.feedthrough_outputs(resolve_params(cls.PARAMS, given, name))
-        blocks[name] = (cls.INPUTS, cls.OUTPUTS, {t: cls.depends_on(t) for t in ft}, cls.FEEDBACK)
-    return derive(blocks)
+        w = node.wire
+        blocks[name] = (node.inputs, node.outputs, {w(t): tuple(w(d) for d in cls.depends_on(t)) for t in ft},
+                        tuple(w(t) for t in cls.FEEDBACK))
+        wires[name] = {t: w(t) for t in (*cls.INPUTS, *cls.OUTPUTS)}
+    fixed = {name: {w: value for t, value in spec.block_cls.OPTIONAL.items() if (w := wires[name][t]) not in published}
+             for name, spec in graph.nodes.items()}
+    return replace(derive(blocks), wires=wires, fixed={n: f for n, f in fixed.items() if f})
 
 
 def derive(blocks: Mapping[str, tuple]) -> Schedule:

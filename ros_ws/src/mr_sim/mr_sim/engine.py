@@ -42,7 +42,7 @@ from mr_core import topics
 from mr_core.block import Block, ParameterError, as_batch, batch_size
 from mr_sim import compiled_loop
 from mr_sim.dataflow import Schedule, schedule_of
-from mr_sim.graph import GraphLike
+from mr_sim.graph import GraphLike, wired
 from mr_sim.metrics import StreamingMetrics
 
 
@@ -58,7 +58,7 @@ class SimResult:
 
     def frames(self, graph: GraphLike) -> dict[str, str]:
         """frame_id of each stamped topic: the node that publishes it."""
-        return {t: name for name, spec in graph.nodes.items() for t in spec.block_cls.OUTPUTS}
+        return {t: name for name, spec in graph.nodes.items() for t in wired(spec).outputs}
 
 
 def build_blocks(graph: GraphLike, batch: dict | None = None) -> tuple[dict[str, Block], dict, int]:
@@ -73,15 +73,21 @@ def build_blocks(graph: GraphLike, batch: dict | None = None) -> tuple[dict[str,
     merged = {name: {**spec.params, **batch.get(name, {})} for name, spec in graph.nodes.items()}
     n = batch_size({f"{a}.{b}": np.asarray(v) for a, p in batch.items() for b, v in p.items()
                     if np.ndim(v) == 1})
-    blocks, bus = {}, {}
+    blocks, bus, owner = {}, {}, {}
     for name, spec in graph.nodes.items():
-        block = spec.block_cls()
+        block, node = spec.block_cls(), wired(spec)
         params = {k: v for k, v in merged[name].items() if k in {s.name for s in block.PARAMS}}
         out = block.reset(params, n)
         blocks[name] = block
-        bus.update({t: np.broadcast_to(v, (n,)) for t, v in out.items()})
+        for t, v in out.items():
+            if node.wire(t) in owner:
+                raise ParameterError(f"graph: nodes '{owner[node.wire(t)]}' and '{name}' both publish {node.wire(t)}; "
+                                     "allowed: one publisher per topic (remap one of them)")
+            owner[node.wire(t)] = name
+            bus[node.wire(t)] = np.broadcast_to(v, (n,))
     for name, block in blocks.items():
-        missing = [t for t in block.INPUTS if t not in bus]
+        node = wired(graph.nodes[name])
+        missing = [w for t, w in zip(block.INPUTS, node.inputs) if w not in bus and t not in block.OPTIONAL]
         if missing:
             raise ParameterError(f"graph: node '{name}' ({type(block).__name__}) reads {', '.join(missing)}, which no "
                                  f"node publishes; the graph publishes {', '.join(bus)}")
@@ -186,23 +192,28 @@ def _python_loop(blocks, schedule, bus, n, steps, h, metrics, names, pacer, prog
     series = {t: np.empty((steps + 1, n)) for t in names}
     bus = dict(bus)
     held = {e.topic: bus[e.topic] for e in schedule.tokens}
+    fixed = {t: np.full(n, v) for f in schedule.fixed.values() for t, v in f.items()}
 
     def sources(name):
-        delayed = set(schedule.delayed_inputs(name))
+        """The block's calls, its inputs as (block topic, graph topic, where the sample is), its outputs' graph
+        topics by block topic."""
+        delayed, wire = set(schedule.delayed_inputs(name)), lambda t: schedule.wire(name, t)
         output, step = calls.get(name, (blocks[name].output, blocks[name].step))
-        return output, step, [(t, held if t in delayed else bus) for t in blocks[name].INPUTS]
+        wires = [(t, wire(t), fixed if wire(t) in schedule.fixed.get(name, {}) else held if wire(t) in delayed
+                  else bus) for t in blocks[name].INPUTS]
+        return output, step, wires, {t: wire(t) for t in blocks[name].OUTPUTS}
 
     evaluations = []
     for name, outs in schedule.order:
-        output, _, wires = sources(name)
-        evaluations.append((output, wires, outs))
+        output, _, wires, graph_of = sources(name)
+        evaluations.append((output, wires, [(t, graph_of[t]) for t in blocks[name].OUTPUTS if graph_of[t] in outs]))
     stepping = [sources(name)[1:] for name in schedule.nodes]
     every = max(1, steps // 100)
     for k in range(steps + 1):
         last = k == steps or getattr(pacer, "finished", False)  # duration reached, or the plant ended the run
         for output, wires, outs in evaluations:
-            out = output({t: src[t] for t, src in wires}, h)
-            bus.update({t: as_batch(out[t], n) for t in outs})
+            out = output({t: src[w] for t, w, src in wires}, h)
+            bus.update({w: as_batch(out[t], n) for t, w in outs})
         for t in names:
             series[t][k] = bus[t]
         metrics.update(bus)
@@ -213,8 +224,8 @@ def _python_loop(blocks, schedule, bus, n, steps, h, metrics, names, pacer, prog
             series = {t: v[: k + 1] for t, v in series.items()}
             break
         new = {}
-        for step, wires in stepping:
-            new.update(step({t: src[t] for t, src in wires}, h))
+        for step, wires, graph_of in stepping:
+            new.update({graph_of[t]: v for t, v in step({t: src[w] for t, w, src in wires}, h).items()})
         held.update({t: bus[t] for t in held})
         bus.update({t: as_batch(v, n) for t, v in new.items()})
         if progress and (k + 1) % every == 0:

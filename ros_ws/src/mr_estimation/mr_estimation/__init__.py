@@ -1,0 +1,1 @@
+"""Sensor models and state estimators of a semi-active suspension ECU (issue 19)."""
