@@ -45,7 +45,9 @@ ATOL = 1e-12
 #: Input magnitudes by topic (inputs are drawn in [-scale, scale]); other topics get 1.
 SCALES = {"damper/displacement": 0.02, "damper/velocity": 1.0, "damper/current_cmd": 2.5, "damper/force": 3000.0,
           "damper/force_demand": 3000.0, "plant/body_velocity": 1.0, "plant/wheel_velocity": 1.0,
-          "road/displacement": 0.05, "road/velocity": 1.0, "landing/strut_force": 2e4}
+          "road/displacement": 0.05, "road/velocity": 1.0, "landing/strut_force": 2e4,
+          "estimator/sensor_fault": 1.0, "plant/body_acceleration": 5.0, "plant/suspension_travel": 0.05,
+          "sensors/body_imu": 15.0, "sensors/suspension_travel": 0.05}
 #: Blocks the registries must expose with a kernel (more are picked up as they appear).
 EXPECTED = {"Controller", "MRDamper", "ViscousDamper", "IdealActuator", "QuarterCar", "MassIsolator",
             "MassIsolatorCh6", "PsdRoad", "FilteredNoise", "CsvReplay", "OleoStrut", "DropTest",

@@ -82,7 +82,7 @@ def test_block_state_continues_with_numpy_step():
     assert metrics.count == 501
     fast = {}
     for block in blocks.values():  # step 500 -> 501 with the numpy steps, from the compiled states
-        fast.update(block.step({t: series[t][500] for t in block.INPUTS}, h))
+        fast.update(block.step({t: series[t][500] for t in block.INPUTS if t in series}, h))  # optional: absent
     ref = simulate(scenario, keep=list(bus), backend="numpy").series
     assert _relative_error({t: np.asarray(v).reshape(-1) for t, v in fast.items()},
                            {t: ref[t][501:502] for t in fast}) < 1e-9

@@ -24,6 +24,11 @@ a sampled element, output k+1 = law(inputs k), with the law at rest as its initi
 damper, and the schedule (:mod:`mr_sim.dataflow`) puts that loop's token on it: the law reads the
 force of step k-1.
 
+Sensor faults (issue 19): where a state estimator (:mod:`mr_estimation`) feeds the velocities, it also publishes
+``estimator/sensor_fault`` (0 while the accelerometer is plausible, else the fault's code: stuck, saturated, dropped
+out); the controller then commands ``fallback_current`` and no force demand, the damper's passive fail-safe, for
+as long as the fault is reported.  Without an estimator nobody publishes it and the input reads 0 (an optional input).
+
 ``damper/force_demand`` carries F_d (force-generator laws) or the ideal actuator's force
 (benchmarks); it is 0 for passive, open-loop and on/off control.  The plain ``*_skyhook``
 strategies use alpha = 0 whatever ``alpha`` is set to; ``onoff_skyhook`` honours ``alpha``
@@ -41,6 +46,7 @@ from mr_core import kernels
 from mr_core.block import Block, ParamSpec, column
 
 SENSED = ("plant/body_velocity", "plant/wheel_velocity", "damper/velocity")  # delayed by sensor_delay_s
+FAULT = "estimator/sensor_fault"  # the state estimator's sensor plausibility (0: the sensors are plausible)
 
 
 class Controller(Block):
@@ -50,9 +56,10 @@ class Controller(Block):
     """
 
     NAME = "controller"
-    INPUTS = ("plant/body_velocity", "plant/wheel_velocity", "damper/velocity", "damper/force")
+    INPUTS = ("plant/body_velocity", "plant/wheel_velocity", "damper/velocity", "damper/force", FAULT)
     OUTPUTS = ("damper/current_cmd", "damper/force_demand")
     FEEDBACK = ("damper/force",)
+    OPTIONAL = {FAULT: 0.0}  # no estimator in the graph: the velocities are the plant's own, nothing to distrust
 
     @classmethod
     def command_kind(cls, params) -> str:
@@ -79,6 +86,9 @@ class Controller(Block):
                   unit="s", lo=0.0, hi=0.1, batchable=False),
         ParamSpec("command_delay_s", 0.0, "delay of the current and force demands (HILS on/off, Sec. 6.3.2)",
                   unit="s", lo=0.0, hi=0.1, batchable=False),
+        ParamSpec("fallback_current", 0.0, "current commanded while the estimator reports a sensor fault "
+                  f"('{FAULT}' > 0; the force demand is then 0): the damper's passive fail-safe", unit="A", lo=0.0,
+                  hi=2.0, runtime=True),
         ParamSpec("compute_delay_steps", 1, "computation delay of the digital controller in exchange steps: 1 = "
                   "output k+1 from the measurements of step k (sampled), 0 = output k from step k (direct-"
                   "feedthrough; the damper force is then read one step late)", lo=0, hi=1, kind="int",
@@ -151,7 +161,7 @@ class Controller(Block):
     def _compiled_law(self, inputs) -> dict:
         fn, state, ins, outs = self._law_k
         for arr, t in zip(ins, self.INPUTS):
-            arr[:] = inputs[t]
+            arr[:] = inputs.get(t, self.OPTIONAL.get(t))
         fn(state, ins, outs, 0.0)
         return {t: o.copy() for t, o in zip(self.OUTPUTS, outs)}
 
@@ -176,7 +186,8 @@ class Controller(Block):
         """The strategy code and gains of :func:`laws.law`: alpha is 0 unless the strategy honours it."""
         p = self.params
         alpha = p["alpha"] if self._strategy in HONOURS_ALPHA else 0.0
-        return STRATEGIES.index(self._strategy), alpha, p["I_max"], p["I_ol"], p["D"], p["G"], p["B"]
+        return (STRATEGIES.index(self._strategy), alpha, p["I_max"], p["I_ol"], p["D"], p["G"], p["B"],
+                p["fallback_current"])
 
     def _law_state(self) -> tuple:
         """The law kernel's constants: strategy code and gains, per batch element."""
@@ -187,7 +198,8 @@ class Controller(Block):
         """:func:`laws.law` on the batch arrays (the numpy path of :meth:`step`)."""
         v_c = inputs["plant/body_velocity"]
         n = max(self.n, np.size(v_c))
-        current, demand = laws.law(*self._law_args(), v_c, inputs["damper/velocity"], inputs["damper/force"])
+        current, demand = laws.supervised_law(*self._law_args(), v_c, inputs["damper/velocity"],
+                                              inputs["damper/force"], inputs.get(FAULT, self.OPTIONAL[FAULT]))
         return {"damper/current_cmd": _col(current, n), "damper/force_demand": _col(demand, n)}
 
 

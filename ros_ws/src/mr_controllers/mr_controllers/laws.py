@@ -97,12 +97,21 @@ def law(code: int, alpha, i_max, i_ol, D, G, B, v_c, v_rel, force) -> tuple:
     return 0.0, 0.0
 
 
+@kernels.jitable
+def supervised_law(code: int, alpha, i_max, i_ol, D, G, B, fallback, v_c, v_rel, force, fault) -> tuple:
+    """:func:`law`, or ``(fallback, 0)`` where the estimator reports a sensor fault (``fault`` > 0): the passive
+    fail-safe current and no force demand, since the velocities the law needs are not to be trusted."""
+    current, demand = law(code, alpha, i_max, i_ol, D, G, B, v_c, v_rel, force)
+    return kernels.where(fault > 0.0, fallback, current), kernels.where(fault > 0.0, 0.0, demand)
+
+
 @kernels.kernel
 def law_kernel(state, inputs, outputs, h):
-    """:func:`law` per batch element (compiled by numba): the controller's step without virtual-sensor delays."""
-    code, alpha, i_max, i_ol, gain_d, gain_g, gain_b = state
-    v_c, _, v_rel, force = inputs
+    """:func:`supervised_law` per batch element (compiled by numba): the controller's step without virtual-sensor
+    delays."""
+    code, alpha, i_max, i_ol, gain_d, gain_g, gain_b, fallback = state
+    v_c, _, v_rel, force, fault = inputs
     current, demand = outputs
     for i in range(v_c.size):
-        current[i], demand[i] = law(code[0], alpha[i], i_max[i], i_ol[i], gain_d[i], gain_g[i], gain_b[i], v_c[i],
-                                    v_rel[i], force[i])
+        current[i], demand[i] = supervised_law(code[0], alpha[i], i_max[i], i_ol[i], gain_d[i], gain_g[i], gain_b[i],
+                                               fallback[i], v_c[i], v_rel[i], force[i], fault[i])

@@ -59,3 +59,31 @@ def test_gains_change_while_running():
 def test_bad_parameters(bad):
     with pytest.raises(ParameterError, match="allowed"):
         Controller().reset(bad)
+
+
+@pytest.mark.parametrize("strategy", ["onoff_skyhook", "linearised_modified_skyhook", "fully_active_skyhook",
+                                      "open_loop"])
+def test_sensor_fault_commands_the_fallback_current(strategy):
+    """Where the estimator reports a fault (estimator/sensor_fault > 0) the law is not used: fallback_current, no
+    force demand; the compiled law does the same."""
+    from mr_core import kernels
+
+    c = Controller()
+    c.reset({"strategy": strategy, "I_max": 1.0, "I_ol": 0.7, "fallback_current": 0.25, "alpha": 0.3}, batch=4)
+    inputs = {"plant/body_velocity": np.array([0.3, 0.3, -0.2, 0.1]), "plant/wheel_velocity": np.zeros(4),
+              "damper/velocity": np.array([0.2, 0.2, 0.4, -0.1]), "damper/force": np.full(4, 100.0),
+              "estimator/sensor_fault": np.array([0.0, 1.0, 2.0, 3.0])}
+    out = c.step(inputs, 1e-3)
+    healthy = Controller()
+    healthy.reset({"strategy": strategy, "I_max": 1.0, "I_ol": 0.7, "alpha": 0.3}, batch=4)
+    ref = healthy.step({k: v for k, v in inputs.items() if k != "estimator/sensor_fault"}, 1e-3)  # optional input
+    assert out["damper/current_cmd"][0] == ref["damper/current_cmd"][0]
+    np.testing.assert_array_equal(out["damper/current_cmd"][1:], 0.25)
+    np.testing.assert_array_equal(out["damper/force_demand"][1:], 0.0)
+    if kernels.ENABLED:
+        k = c.kernel(1e-3)
+        ins = tuple(np.ascontiguousarray(inputs[t], dtype=float) for t in Controller.INPUTS)
+        outs = tuple(np.zeros(4) for _ in Controller.OUTPUTS)
+        k.fn.compiled(k.state, ins, outs, 1e-3)
+        np.testing.assert_array_equal(outs[0], out["damper/current_cmd"])
+        np.testing.assert_array_equal(outs[1], out["damper/force_demand"])

@@ -49,7 +49,12 @@ TOPICS = {
     "estimator/body_velocity": (FLOAT64, "m/s", "estimated body velocity"),
     "estimator/wheel_velocity": (FLOAT64, "m/s", "estimated wheel velocity"),
     "estimator/damper_velocity": (FLOAT64, "m/s", "estimated damper extension rate v_rel"),
+    "estimator/sensor_fault": (FLOAT64, "", "sensor plausibility: 0 plausible, else the fault's code, "
+                               "SENSOR_FAULTS.index(name), latched"),
 }
+
+#: The codes of ``estimator/sensor_fault``: the index of the fault's name (0: the sensors are plausible).
+SENSOR_FAULTS = ("none", "stuck", "saturated", "dropout")
 
 CLOCK_TOPIC = "/clock"
 DIAGNOSTICS_TOPIC = "/diagnostics"
