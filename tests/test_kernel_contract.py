@@ -234,7 +234,7 @@ def assert_close(got, want, what: str) -> None:
     if want.dtype.kind != "f":
         np.testing.assert_array_equal(got, want, err_msg=what)
         return
-    scale = float(np.max(np.abs(want), initial=0.0))
+    scale = float(np.nanmax(np.abs(want), initial=0.0))  # NaN where a state has "none" yet (a fault time)
     np.testing.assert_allclose(got, want, rtol=RTOL, atol=ATOL * scale, err_msg=what)
 
 

@@ -14,6 +14,7 @@
   <exec_depend>suspension_plant</exec_depend>
   <exec_depend>mr_damper_model</exec_depend>
   <exec_depend>mr_controllers</exec_depend>
+  <exec_depend>mr_estimation</exec_depend>
   <exec_depend>mr_analysis</exec_depend>
   <exec_depend>landing_impact</exec_depend>
   <exec_depend>hils_bridge</exec_depend>

@@ -13,10 +13,15 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
 
+  <test_depend>mr_controllers</test_depend>
+  <test_depend>mr_damper_model</test_depend>
   <test_depend>mr_sim</test_depend>
+  <test_depend>road_profile</test_depend>
+  <test_depend>suspension_plant</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

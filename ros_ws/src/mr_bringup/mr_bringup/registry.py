@@ -9,6 +9,7 @@ from landing_impact import models as landing_impact_models
 from mr_controllers import models as mr_controllers_models
 from mr_core.block import Block, ParamSpec
 from mr_damper_model import models as mr_damper_model_models
+from mr_estimation import models as mr_estimation_models
 from road_profile import models as road_profile_models
 from suspension_plant import models as suspension_plant_models
 
@@ -35,6 +36,10 @@ NODE_KINDS = {
                        node_class="mr_damper_model.damper_node:DamperNode"),
     "controller": NodeKind("mr_controllers", "controller_node", "element", mr_controllers_models.MODELS["controller"],
                            node_class="mr_controllers.controller_node:ControllerNode"),
+    "sensors": NodeKind("mr_estimation", "sensor_node", "element", mr_estimation_models.MODELS["sensors"],
+                        node_class="mr_estimation.sensor_node:SensorNode"),
+    "estimator": NodeKind("mr_estimation", "state_estimator", "element", mr_estimation_models.MODELS["estimator"],
+                          node_class="mr_estimation.state_estimator_node:StateEstimatorNode"),
     "drop_test": NodeKind("landing_impact", "drop_test_node", "pacer", landing_impact_models.MODELS["drop_test"],
                           node_class="landing_impact.drop_test_node:DropTestNode"),
     "strut": NodeKind("mr_damper_model", "strut_node", "element", mr_damper_model_models.MODELS["strut"],

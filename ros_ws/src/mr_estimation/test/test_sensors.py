@@ -252,8 +252,8 @@ def test_saturation_at_the_range():
 @pytest.mark.parametrize("fault", ["stuck", "saturated", "dropout"])
 def test_accelerometer_faults(fault):
     """From accel_fault_at on (step 250 at 0.25 s): stuck holds the last sample before the onset, saturated reads
-    +range, dropout exactly 0 (the interface reads zeros); before the onset, and on the travel channel throughout, the readings are the healthy
-    sensor's, sample for sample."""
+    +range, dropout exactly 0 (the interface reads zeros); before the onset, and on the travel channel throughout,
+    the readings are the healthy sensor's, sample for sample."""
     n, steps, onset = 3, 600, 250
     t = np.arange(steps) * H
     a = np.stack([np.sin(2 * np.pi * 3 * t), 4 * np.sin(2 * np.pi * 7 * t), np.zeros(steps)], axis=1)
