@@ -18,6 +18,7 @@ EXECUTABLES = {
     "suspension_plant": ["plant_node"],
     "mr_damper_model": ["mr_damper_node", "strut_node"],
     "mr_controllers": ["controller_node", "yield_controller_node"],
+    "mr_estimation": ["sensor_node", "state_estimator"],
     "landing_impact": ["drop_test_node"],
     "mr_bringup": ["bag_recorder"],
 }

@@ -393,7 +393,8 @@ def faulted(measured, kind: str) -> dict[str, np.ndarray]:
 def test_plausibility_faults(cls, kind, code, within, measured):
     """Each fault is detected within its sample count (stuck_samples 20, saturation_samples 10, dropout at once: a
     NaN or the zeros of a dead interface), latched, and from then on every estimate is 0 (withheld) and sensor_fault
-    the code while the filter state stays finite; a short clip is no fault.  The kernels agree (same fault, step, outputs)."""
+    the code while the filter state stays finite; a short clip is no fault.  The kernels agree (same fault, step,
+    outputs)."""
     samples = faulted(measured, kind)
     block = cls()
     block.reset({})

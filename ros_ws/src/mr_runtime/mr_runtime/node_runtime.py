@@ -270,7 +270,7 @@ class BlockNode(Node):
     def _call(self, loaded: tuple, inputs: dict, outputs: tuple[str, ...]) -> dict:
         """One call of a loaded kernel (:meth:`_load_kernel`) on this step's inputs; its outputs by topic."""
         fn, state, ins, outs = loaded
-        for arr, t in zip(ins, self.inputs):
+        for arr, t in zip(ins, self.block_cls.INPUTS):
             arr[0] = inputs[t]
         fn(state, ins, outs, self.h)
         return dict(zip(outputs, outs))
@@ -350,7 +350,7 @@ class BlockNode(Node):
         kernel = self.block.kernel(self.h)
         if kernel is None or (self.feedthrough and out_kernel is None):
             return
-        ins = tuple(np.zeros(1) for _ in self.inputs)
+        ins = tuple(np.zeros(1) for _ in self.block_cls.INPUTS)
         loaded = []
         for k, outputs in ((out_kernel, self.feedthrough), (kernel, self.sampled)):
             if k is None:
@@ -359,7 +359,7 @@ class BlockNode(Node):
             outs = tuple(np.zeros(1) for _ in outputs)
             fn = k.fn.compiled
             # compile (or load) for exactly these argument types by one call on the real state, then undo it
-            saved = [(a, a.copy()) for a in k.state if a.flags.writeable]
+            saved = [(a, a.copy()) for a in _arrays(k.state) if a.flags.writeable]
             fn(k.state, ins, outs, self.h)
             for a, copy in saved:
                 a[...] = copy
@@ -746,6 +746,15 @@ class BlockNode(Node):
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()
         self.diag_pub.publish(arr)
+
+
+def _arrays(state):
+    """The arrays of a kernel's state tuple, nested tuples included."""
+    for item in state:
+        if isinstance(item, tuple):
+            yield from _arrays(item)
+        else:
+            yield item
 
 
 def _busy(seconds: float) -> None:
