@@ -60,7 +60,7 @@ def test_executable_starts_and_exits_on_sigint(clean_build, domain, tmp_path, pk
     env["PYTHONPATH"] = os.pathsep.join(
         [str(p) for p in sorted((ws / "install").glob("*/lib/python3.11/site-packages"))] + [env.get("PYTHONPATH", "")])
     proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    started = _wait_for_line(proc, ("block, ", "recording "), timeout=120.0)  # up (imports, kernels compiled)
+    started = _wait_for_line(proc, ("inputs connected", "recording "), timeout=120.0)  # up, kernels compiled
     time.sleep(1.0)
     assert proc.poll() is None, started + proc.communicate()[0]
     t0 = time.monotonic()

@@ -145,7 +145,7 @@ class BlockNode(Node):
         self.block_params = self._declare(self.block_cls.PARAMS)
         self.feedthrough = self.block_cls.feedthrough_outputs(self.block_params)
         self.sampled = tuple(t for t in self.block_cls.OUTPUTS if t not in self.feedthrough)
-        self._groups = _groups(self.block_cls, self.feedthrough)  # feedthrough outputs by the inputs they need
+        self._groups = _groups(self.block_cls, self.feedthrough, self.inputs)  # feedthrough outputs by their inputs
         self._done: set[int] = set()  # lockstep: the groups published for the current step
         self._final = False  # lockstep pacer: the last sample's feedthrough outputs are all that remains
         unknown = sorted(set(self.tokens) - set(self.inputs))
@@ -382,6 +382,8 @@ class BlockNode(Node):
         if self.lockstep and self.bus.is_internal(topics.CLOCK_TOPIC):
             self._follow_internal_clock()
         self._load_kernel()  # compiled (or loaded from numba's cache) before any node of the process runs
+        self.get_logger().info("inputs connected; " + ("compiled kernels loaded" if self._kernel is not None
+                                                       else "stepping with numpy"))
 
     def _subscribe(self, topic: str, callback, qos) -> None:
         """``topic`` (a block topic, or ``/clock`` and the schedule) in-process or over DDS (where rcl remaps it)."""
@@ -780,9 +782,11 @@ def _parse_token(text: str) -> tuple[str, float]:
     return topic.strip().lstrip("/"), number
 
 
-def _groups(block_cls: type[Block], feedthrough: tuple[str, ...]) -> list[tuple[tuple[str, ...], tuple[str, ...]]]:
-    """The feedthrough outputs grouped by the inputs they depend on, the groups needing fewer inputs first."""
+def _groups(block_cls: type[Block], feedthrough: tuple[str, ...],
+            inputs: tuple[str, ...]) -> list[tuple[tuple[str, ...], tuple[str, ...]]]:
+    """The feedthrough outputs grouped by the ``inputs`` (those subscribed) they depend on, the groups needing fewer
+    inputs first."""
     groups: dict[tuple[str, ...], list[str]] = {}
     for t in feedthrough:
-        groups.setdefault(tuple(sorted(block_cls.depends_on(t))), []).append(t)
+        groups.setdefault(tuple(sorted(set(block_cls.depends_on(t)) & set(inputs))), []).append(t)
     return sorted(((tuple(outs), deps) for deps, outs in groups.items()), key=lambda g: len(g[1]))
