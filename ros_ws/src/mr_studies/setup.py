@@ -25,6 +25,7 @@ setup(
             'ch4 = mr_studies.ch4',
             'hils-sdof = mr_studies.hils_sdof',
             'hils-quarter-car = mr_studies.hils_quarter_car',
+            'estimation = mr_studies.estimation',
         ],
         'mrs.tools': ['tune-fl = mr_studies.tune_fl'],
     },

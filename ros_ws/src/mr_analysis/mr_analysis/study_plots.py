@@ -158,6 +158,23 @@ def force_tracking(panels: Mapping[str, tuple], path: pathlib.Path, title: str |
     return _save(fig, path)
 
 
+def line_panels(panels: Mapping[str, Mapping[str, tuple]], path: pathlib.Path, x_label: str, log_x: bool = False,
+                title: str | None = None, ncols: int = 3) -> pathlib.Path:
+    """Curves against a common x: one panel per y label, ``panels`` = y label -> {curve label -> (x, y)}; the same
+    label keeps its colour in every panel (e.g. a sweep's figures, or time traces of a truth and its estimates)."""
+    colors = _colors(label for curves in panels.values() for label in curves)
+    fig, axes = _figure(len(panels), ncols, title, panel=(PANEL[0] * 1.15, PANEL[1]))
+    for ax, (y_label, curves) in zip(axes, panels.items()):
+        for label, (x, y) in curves.items():
+            ax.plot(x, y, "-o" if len(np.ravel(x)) < 20 else "-", ms=4, lw=1.2, color=colors[label], label=label)
+        if log_x:
+            ax.set_xscale("log")
+        ax.set(xlabel=x_label, ylabel=y_label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    return _save(fig, path)
+
+
 def _figure(n: int, ncols: int, title: str | None, panel: tuple[float, float] = PANEL,
             sharey: bool = False) -> tuple[Figure, list[Axes]]:
     """A figure with ``n`` panels of size ``panel`` in rows of ``ncols``, and an optional suptitle."""

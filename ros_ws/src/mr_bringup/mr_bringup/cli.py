@@ -252,7 +252,7 @@ def plugin(group: str, name: str):
 #: Options of ``mrs study`` that only some studies take: option -> the studies that do.  ``--set`` is for the
 #: studies built on scenarios (the landing and Ch. 4 studies build their runs from presets and test programmes).
 STUDY_OPTIONS = {"noise": ("ch4",), "coverage": ("ch4",), "quick": ("ch4",),
-                 "set": ("sdof", "quarter-car", "hils-sdof", "hils-quarter-car")}
+                 "set": ("sdof", "quarter-car", "hils-sdof", "hils-quarter-car", "estimation")}
 
 
 def cmd_study(args) -> dict:
@@ -469,7 +469,7 @@ def build_parser() -> argparse.ArgumentParser:
               "with JSON, PNG figures and report.md")
     sp.add_argument("name", choices=tuple(sorted(plugins(STUDY_GROUP))),
                     help="sdof (Sec. 5.5), quarter-car (5.6), landing (3.6), ch4 (Ch. 4), hils-sdof (6.3), "
-                         "hils-quarter-car (6.4)")
+                         "hils-quarter-car (6.4), estimation (control on measured signals)")
     sp.add_argument("--out", help="output directory (default runs/study-NAME)")
     sp.add_argument("--duration", type=float, help="override every run's duration [s] (default: scenarios')")
     sp.add_argument("--noise", action="store_true", help="ch4: record the pressures through the thesis' "
@@ -478,7 +478,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "SEEDS seeds and report the 95 %% intervals' coverage")
     sp.add_argument("--quick", action="store_true", help="ch4: the short programme (8 tests instead of 33)")
     _set_option(sp, "applied to every scenario the study loads that has the node; refused for a parameter the "
-                "study sets itself; sdof, quarter-car, hils-sdof, hils-quarter-car")
+                "study sets itself; sdof, quarter-car, hils-sdof, hils-quarter-car, estimation")
 
     sp = verb("tune-fl", cmd_tune_fl, "find the force generator gains G, B for the damper model by minimising "
               "the tracking error of F_d = D v under broadband excitation (Sec. 5.3)")
