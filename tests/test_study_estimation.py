@@ -41,7 +41,7 @@ def test_json_shape_files_and_report(study):
             assert set(m["rms_error_pct"]) == set(study_module.SIGNALS)
             assert row["cba_loss_pts"][e] == pytest.approx(row["true"]["cba_improvement_pct"]
                                                            - m["cba_improvement_pct"])
-    for e, row in study["estimators"].items():
+    for row in study["estimators"].values():
         assert set(row["rms_error_pct"]) == set(study_module.SIGNALS)
         assert set(row["phase_lag_deg"]["body_velocity"]) == {"body_mode", "wheel_mode"}
     sweep = study["noise_sweep"]
