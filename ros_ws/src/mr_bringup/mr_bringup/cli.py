@@ -82,8 +82,8 @@ def cmd_run(args) -> dict:
     result["wall_s"] = run.wall_s
     result["exchange"] = exchange
     result["process"] = scenario.process
+    result["events"] = run.events  # stale inputs, fail-safes, sensor faults, fallbacks ... (lockstep too)
     if scenario.mode == "realtime":
-        result["events"] = run.events
         result["schedule"] = schedule_report(scenario, run.summaries)
         result["nodes"] = run.summaries
     return result

@@ -246,11 +246,9 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
     finally:
         if lock is not None:
             lock.close()
-    events = []
-    if scenario.mode == "realtime":
-        events = sorted(deaths + run_events(bag, read_summaries(logs), wall_t0), key=lambda e: e["t_s"])
-        for e in events:
-            log(f"event at {e['t_s']:.3f} s: {e['node']}: {e['event']}")
+    events = sorted(deaths + run_events(bag, read_summaries(logs), wall_t0), key=lambda e: e["t_s"])
+    for e in events:
+        log(f"event at {e['t_s']:.3f} s: {e['node']}: {e['event']}")
     return GraphRun(bag=bag, logs=logs, domain_id=domain, wall_s=time.monotonic() - t0, events=events,
                     summaries=read_summaries(logs))
 

@@ -6,8 +6,12 @@ the damper force as known input) or the ECU's filtered integration (``model: fil
 remaps the controller's inputs to them (``graph.remap``), so the plant's true states stay on their own topics.
 
 The block checks the accelerometer's plausibility (stuck, saturated, dropped out) and publishes the fault's
-code on ``estimator/sensor_fault``, on which the controller falls back to its passive current.  The node reports
-a detected fault as a run event and on ``/diagnostics`` (ERROR, with the fault and the time it was detected)::
+code on ``estimator/sensor_fault``, on which the controller falls back to its passive current.  In realtime a
+sensor that stops publishing is a dropout too: once ``sensors/body_imu`` is older than ``realtime.stale_s`` the
+node steps the block with the interface's no-data reading (0, as a dead sensor reads), so the same check reports
+it and the controller falls back (an element node otherwise steps only when its first input arrives).  The node
+reports a detected fault as a run event and on ``/diagnostics`` (ERROR, with the fault and the time it was
+detected)::
 
     ros2 run mr_estimation state_estimator --ros-args -p model:=filtered_integration
 """
@@ -15,8 +19,12 @@ a detected fault as a run event and on ``/diagnostics`` (ERROR, with the fault a
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from mr_estimation import models
+from mr_estimation.estimators import INPUTS
 from mr_runtime.host import run
 from mr_runtime.node_runtime import BlockNode
+
+
+IMU = INPUTS[0]  # sensors/body_imu
 
 
 class StateEstimatorNode(BlockNode):
@@ -36,6 +44,11 @@ class StateEstimatorNode(BlockNode):
                                 f"{float(self.block.fault_time[0]):.3f} s): estimates withheld, the controller "
                                 "falls back to its passive current", DiagnosticStatus.ERROR)
         return out
+
+    def _check_stale(self) -> None:
+        super()._check_stale()
+        if IMU in self.stale_inputs and self.running and self.reported == "none":
+            self._step({**self.held, IMU: 0.0}, self.k)  # a silent sensor reads as a dead one: a dropout
 
     def fault(self) -> str:
         """The block's detected sensor fault ("none" while the sensors are plausible)."""
