@@ -23,7 +23,6 @@ from mr_estimation.estimators import INPUTS
 from mr_runtime.host import run
 from mr_runtime.node_runtime import BlockNode
 
-
 IMU = INPUTS[0]  # sensors/body_imu
 
 
