@@ -58,7 +58,7 @@ def test_json_shape_files_and_report(study):
 
 @pytest.mark.timeout(600)
 @pytest.mark.parametrize("conclusion", ["kalman_better_than_filtered_integration", "kalman_costs_less_comfort",
-                                        "onoff_loses_most_comfort", "comfort_falls_with_sensor_noise",
+                                        "mr_damper_strategies_lose_most_comfort", "comfort_falls_with_sensor_noise",
                                         "datasheet_noise_not_the_limit"])
 def test_conclusions(study, conclusion):
     assert study["conclusions"][conclusion], (conclusion, study["strategies"], study["estimators"])

@@ -47,6 +47,7 @@ STRATEGIES = {"onoff_skyhook": "quarter_car_onoff",
 LABELS = {"onoff_skyhook": "on/off skyhook", "linearised_modified_skyhook": "MR linearised mod. skyhook",
           "ideal_semiactive_modified_skyhook": "ideal semi-active mod. skyhook",
           "fully_active_modified_skyhook": "fully active mod. skyhook"}
+MR_STRATEGIES = ("onoff_skyhook", "linearised_modified_skyhook")  # on the MR damper; the others: ideal actuator
 REFERENCE = "quarter_car_passive"  # the improvements' reference (C_p = 2 kNs/m)
 PASSIVE_ESTIMATED = "quarter_car_passive_kalman"  # the estimators on a plant their estimates do not act on
 ESTIMATORS = ("kalman", "filtered_integration")
@@ -130,9 +131,10 @@ def conclusions(result: dict) -> dict:
             est["kalman"]["rms_error_pct"][s] < est["filtered_integration"]["rms_error_pct"][s] for s in SIGNALS),
         "kalman_costs_less_comfort": all(
             strat[s]["cba_loss_pts"]["kalman"] < strat[s]["cba_loss_pts"]["filtered_integration"] for s in strat),
-        "onoff_loses_most_comfort": all(
-            strat["onoff_skyhook"]["cba_loss_pts"][e] == max(strat[s]["cba_loss_pts"][e] for s in strat)
-            for e in ESTIMATORS),
+        # the MR damper's strategies (a current through the damper's own dynamics) lose more than the ideal actuator's
+        "mr_damper_strategies_lose_most_comfort": all(
+            min(strat[s]["cba_loss_pts"][e] for s in MR_STRATEGIES)
+            > max(strat[s]["cba_loss_pts"][e] for s in strat if s not in MR_STRATEGIES) for e in ESTIMATORS),
         # from the data-sheet sensors up, more noise costs the on/off law comfort, with either estimator
         "comfort_falls_with_sensor_noise": all(
             bool(np.all(np.diff(onoff[e]["cba_improvement_pct"][at:]) < 0.0)) for e in ESTIMATORS),
