@@ -286,8 +286,9 @@ class BlockNode(Node):
         return (now_ns - src) * 1e-9
 
     def emit_event(self, kind: str, text: str, level: int = DiagnosticStatus.WARN) -> None:
-        """A run event (stale input, fail-safe, recovery, ...): logged and published on ``/mrs/events``;
-        ``level`` as DiagnosticStatus (1 warning, 2 error)."""
+        """A run event (stale input, fail-safe, recovery, ...): logged, published on ``/mrs/events`` and followed by
+        a ``/diagnostics`` update (as diagnostic_updater's force_update); ``level`` as DiagnosticStatus (1 warning,
+        2 error)."""
         level = level[0] if isinstance(level, bytes) else int(level)
         if level >= 2:
             self.get_logger().error(text)
@@ -300,6 +301,7 @@ class BlockNode(Node):
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = ros_io.stamp(t_ns * 1e-9)
         self.events_pub.publish(arr)
+        self._publish_diagnostics()  # the node's status as the event leaves it, not up to a second later
 
     def fail(self, reason: str) -> None:
         """End the node's run with an error (exit code 2)."""
