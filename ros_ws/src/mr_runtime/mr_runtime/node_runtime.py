@@ -411,6 +411,11 @@ class BlockNode(Node):
 
     # ----------------------------------------------------------------- inputs
     def _on_input(self, topic: str, value: float, source_ns: int | None) -> None:
+        if (self._state is NodeState.WAITING and self.ROLE is Role.ELEMENT and not self.lockstep and self.enabled
+                and not self._unmatched()):
+            # realtime: the pacer runs (its samples arrive) before this element's own settle ended: join the run now,
+            # or the steps until then are lost to it (a damper that misses its first steps chatters)
+            self._start()
         if not (math.isfinite(value) and abs(value) <= INPUT_LIMIT):
             self.rejected += 1
             self.get_logger().warning(
