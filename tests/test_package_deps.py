@@ -39,6 +39,7 @@ THIRD_PARTY = {
     "catkin_pkg": "python3-catkin-pkg",
     "cryptography": "python3-cryptography",
     "distributed": "python3-distributed-pip",  # PyPI (Dask distributed); no rosdep key yet
+    "foxglove": "python3-foxglove-sdk-pip",  # PyPI (foxglove-sdk)
     "hypothesis": "python3-hypothesis",
     "lz4": "python3-lz4",
     "matplotlib": "python3-matplotlib",

@@ -32,6 +32,7 @@
   <exec_depend>python3-distributed-pip</exec_depend>
   <exec_depend>python3-cryptography</exec_depend>
   <exec_depend>python3-psutil</exec_depend>
+  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

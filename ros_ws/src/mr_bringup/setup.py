@@ -13,7 +13,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         (os.path.join('share', package_name, 'config', 'scenarios'), glob('config/scenarios/*.yaml')),
-        (os.path.join('share', package_name, 'config'), ['config/fastdds_localhost.xml']),
+        (os.path.join('share', package_name, 'config'), ['config/fastdds_localhost.xml', *glob('config/*.json')]),
         (os.path.join('share', package_name, 'launch'), glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools'],
@@ -26,6 +26,7 @@ setup(
         'console_scripts': [
             'bag_recorder = mr_bringup.recorder_node:main',
             'graph_container = mr_bringup.container:main',
+            'live_view = mr_bringup.live_view_node:main',
         ],
     },
 )

@@ -20,6 +20,7 @@ import time
 import numpy as np
 import yaml
 
+from mr_bringup import live_view
 from mr_bringup.scenario import (
     ScenarioError,
     find_scenario_dir,
@@ -76,8 +77,11 @@ def cmd_run(args) -> dict:
     bag = pathlib.Path(args.bag) if args.bag else _default_bag(scenario.name, "run")
     exchange = schedule_of(scenario).describe()
     _progress(exchange)
+    live = None
+    if args.live is not None:
+        live = live_view.LiveOptions(port=args.live, host=args.live_host, rate_hz=args.live_rate)
     run = run_graph(scenario, bag, storage=args.storage, log=_progress, compression=args.compression,
-                    metadata=provenance(scenario), net=net)
+                    metadata=provenance(scenario), net=net, live=live)
     result = analyze_bag(run.bag, skip_s=scenario.skip_s, plots=not args.no_plots)
     result["wall_s"] = run.wall_s
     result["exchange"] = exchange
@@ -402,6 +406,8 @@ def build_parser() -> argparse.ArgumentParser:
                             "--tls' (each process gets a port of the host's range); NODE=FILE for a node started on "
                             "another host (MRS_PREFIX_<node>); files are checked first, the run is refused rather "
                             "than falling back to plaintext")
+            _live_options(sp, "--live", "watch the run in Foxglove: serve every graph topic over the Foxglove "
+                          "WebSocket protocol on PORT")
         else:
             sp.add_argument("--backend", choices=("auto", "numpy"), default="auto",
                             help="auto: the compiled loop where every block has a kernel (default); numpy: the "
@@ -602,6 +608,21 @@ def _table_options(sp) -> None:
     sp.add_argument("--scheduler", metavar="ADDRESS", help="run the batches on the Dask scheduler at ADDRESS (e.g. "
                     "tcp://host:8786; its workers need the workspace sourced) or 'local' (an embedded cluster, one "
                     "worker process per core); default: in this process")
+
+
+def _live_options(sp, flag: str, text: str) -> None:
+    """The options of a Foxglove WebSocket server (``run --live``, ``view``)."""
+    lo, hi = live_view.RATE_RANGE_HZ
+    port = dict(nargs="?", const=live_view.DEFAULT_PORT) if flag == "--live" else dict(default=live_view.DEFAULT_PORT)
+    prefix = "--live-" if flag == "--live" else "--"
+    sp.add_argument(flag, type=int, metavar="PORT", **port,
+                    help=f"{text} (default {live_view.DEFAULT_PORT}; 0: any free port), decimated to {prefix}rate")
+    sp.add_argument(f"{prefix}host", default=live_view.DEFAULT_HOST, metavar="ADDRESS",
+                    help=f"address to listen on (default {live_view.DEFAULT_HOST}, this machine only; the protocol "
+                    "has no authentication: see SECURITY.md before widening it)")
+    sp.add_argument(f"{prefix}rate", type=float, default=live_view.DEFAULT_RATE_HZ, metavar="HZ",
+                    help=f"messages per second and topic sent to the viewer (default {live_view.DEFAULT_RATE_HZ:g}; "
+                    f"{lo:g} to {hi:g})")
 
 
 def _set_option(sp, note: str = "") -> None:

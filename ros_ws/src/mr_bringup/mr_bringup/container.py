@@ -7,10 +7,11 @@ diagnostics, so outside tools see the same graph as with one process per node.  
 (the HILS bridge) live here too.  Contract topics between composed nodes go in-process
 (:mod:`mr_runtime.intra_process`); everything else, and every topic another process subscribes to,
 goes over Fast DDS as usual.  With ``--recorder`` the bag recorder is composed too: it gets the
-samples in-process and writes the bag on a thread of its own.
+samples in-process and writes the bag on a thread of its own.  With ``--live`` the live view
+(:mod:`mr_bringup.live_view_node`) is composed too: it taps the in-process topics and serves them to Foxglove.
 
     graph_container road=road_profile.road_node:RoadNode plant=suspension_plant.plant_node:PlantNode \\
-        --recorder --ros-args --params-file graph.params.yaml
+        --recorder --live --ros-args --params-file graph.params.yaml
 
 The process ends when the pacer has finished and the bag is complete (exit 0), when a node
 fails in lockstep (exit 2, the error on stderr), or on SIGINT/SIGTERM (every bag closed).
@@ -32,7 +33,7 @@ from mr_runtime.intra_process import IntraProcessBus
 from mr_runtime.node_runtime import SetupError
 from mr_runtime.schedule import NodeState, Role
 
-USAGE = "usage: graph_container NAME=module:Class ... [--recorder] --ros-args --params-file FILE"
+USAGE = "usage: graph_container NAME=module:Class ... [--recorder] [--live] --ros-args --params-file FILE"
 
 
 def node_class(path: str):
@@ -44,11 +45,13 @@ def node_class(path: str):
         raise SetupError(f"graph_container: cannot load node class '{path}': {exc}") from None
 
 
-def parse(argv: list[str]) -> tuple[list[tuple[str, str]], bool]:
-    nodes, recorder = [], False
+def parse(argv: list[str]) -> tuple[list[tuple[str, str]], bool, bool]:
+    nodes, recorder, live = [], False, False
     for arg in argv:
         if arg == "--recorder":
             recorder = True
+        elif arg == "--live":
+            live = True
         elif "=" in arg and ":" in arg:
             name, _, path = arg.partition("=")
             nodes.append((name, path))
@@ -56,7 +59,7 @@ def parse(argv: list[str]) -> tuple[list[tuple[str, str]], bool]:
             raise SetupError(f"graph_container: unexpected argument {arg!r}; {USAGE}")
     if not nodes and not recorder:
         raise SetupError(f"graph_container: no node to host; {USAGE}")
-    return nodes, recorder
+    return nodes, recorder, live
 
 
 #: GIL hand-over interval [s] of the container: the recorder's writer thread gives the GIL back to the executor
@@ -68,9 +71,9 @@ def main(args=None) -> None:
     argv = sys.argv if args is None else args
     sys.setswitchinterval(SWITCH_INTERVAL_S)
     rclpy.init(args=argv)
-    nodes, recorder, code = [], None, 0
+    nodes, recorder, viewer, code = [], None, None, 0
     try:
-        specs, with_recorder = parse(remove_ros_args(argv)[1:])
+        specs, with_recorder, with_live = parse(remove_ros_args(argv)[1:])
         bus = IntraProcessBus()
         nodes = [node_class(path)(name, bus=bus) for name, path in specs]
         if with_recorder:
@@ -78,8 +81,13 @@ def main(args=None) -> None:
 
             recorder = RecorderNode(bus=bus)
             signal.signal(signal.SIGUSR1, lambda *_: recorder.end_of_run())
+        if with_live:
+            from mr_bringup.live_view_node import LiveViewNode
+
+            viewer = LiveViewNode(bus=bus)
+        extra = [n for n in (recorder, viewer) if n is not None]
         pacer = next((n for n in nodes if n.ROLE is Role.PACER), None)
-        host = Host([*nodes, *([recorder] if recorder else [])], bus)
+        host = Host([*nodes, *extra], bus)
 
         def finished() -> bool:
             failed = [n for n in nodes if n.state is NodeState.FAILED and n.lockstep]
@@ -114,7 +122,9 @@ def main(args=None) -> None:
             node.on_exit()
         if recorder is not None:
             recorder.close()
-        for node in [*nodes, *([recorder] if recorder else [])]:
+        if viewer is not None:
+            viewer.close()
+        for node in [*nodes, *(n for n in (recorder, viewer) if n is not None)]:
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

@@ -165,7 +165,7 @@ def write_params(path: pathlib.Path, nodes: dict[str, dict]) -> pathlib.Path:
 
 def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=print,
               observe=None, compression: str | None = None, metadata: dict[str, str] | None = None,
-              net=None) -> GraphRun:
+              net=None, live=None) -> GraphRun:
     """Run the scenario's graph and record ``bag``; raise :class:`GraphError` on failure.
 
     ``compression`` is the bag's MCAP chunk compression ("none", "zstd" or "lz4"; None: zstd for mcap, none for
@@ -178,6 +178,8 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
     once a second while the graph runs, with the pid of every process (e.g. to sample memory).
     ``net`` (:class:`mr_bringup.net_profile.NetPlan`, ``--net-profile``) gives every process its Fast DDS
     profile (TCPv4 with TLS) and a listening port of its own; without it discovery stays on localhost.
+    ``live`` (:class:`mr_bringup.live_view.LiveOptions`, ``--live``) adds the live view node (``live_view``), in
+    the container when there is one: Foxglove connects to it while the graph runs.
     """
     from mr_analysis.bags import resolve_compression
 
@@ -186,6 +188,8 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
         raise GraphError(f"bag '{bag}' already exists; choose another --bag or remove it")
     try:
         compression = resolve_compression(storage, compression)
+        if live is not None:
+            live.check()  # a busy port is refused before anything starts
     except ValueError as exc:
         raise GraphError(str(exc)) from None
     bag.parent.mkdir(parents=True, exist_ok=True)
@@ -207,8 +211,10 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
         tokens = graph_tokens(scenario)
         params = {"recorder": rec_params, **{name: node_parameters(spec, scenario, peers, tokens)
                                               for name, spec in scenario.nodes.items()}}
+        if live is not None:
+            params[LIVE_VIEW] = live.parameters(rec_params["topics"], scenario.mode, scenario.h)
         pfiles = {name: write_params(logs / f"{name}.params.yaml", {name: p}) for name, p in params.items()}
-        layout = process_layout(scenario, env)
+        layout = process_layout(scenario, env, live is not None)
         if net is not None:
             net.check_layout(layout["own"], {n for n in layout["own"] if env.get(f"MRS_PREFIX_{n}")})
         for node, (package, exe) in scenario.companions.items():  # e.g. the bridge's UDP rig target
@@ -216,15 +222,17 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
                                             logs / f"{node}.{exe}.log", env_of(f"{node}.{exe}"))
             _wait_serving(procs[f"{node}.{exe}"], logs / f"{node}.{exe}.log", exe)
         if layout[CONTAINER]:
-            hosted = [n for n in layout[CONTAINER] if n != "recorder"]
+            hosted = [n for n in layout[CONTAINER] if n in scenario.nodes]
             args = [f"{n}={scenario.nodes[n].kind.node_class}" for n in hosted]
             args += ["--recorder"] if "recorder" in layout[CONTAINER] else []
+            args += ["--live"] if LIVE_VIEW in layout[CONTAINER] else []
             pfile = write_params(logs / "container.params.yaml", {n: params[n] for n in layout[CONTAINER]})
             procs[CONTAINER] = _spawn(executable("mr_bringup", "graph_container"),
                                       [*args, "--ros-args", "--params-file", str(pfile),
                                        *remap_args(scenario, hosted)], logs / "container.log", env_of(CONTAINER))
         for name in layout["own"]:
             exe = (executable("mr_bringup", "bag_recorder") if name == "recorder"
+                   else executable("mr_bringup", "live_view") if name == LIVE_VIEW
                    else executable(scenario.nodes[name].package, scenario.nodes[name].executable))
             procs[name] = _spawn(exe, ["--ros-args", "-r", f"__node:={name}", "--params-file", str(pfiles[name]),
                                        *remap_args(scenario, [name] if name in scenario.nodes else [])],
@@ -235,6 +243,9 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
             + (f", own process: {', '.join(sorted(layout['own']))}" if layout[CONTAINER] and layout["own"] else "")
             + f"), ROS_DOMAIN_ID={domain}, logs in {logs}"
             + (f"; Fast DDS over TCPv4 with TLS: {net.describe()}" if net is not None else ""))
+        if live is not None:
+            where_url = f"ws://{live.host}:{live.port}" if live.port else f"a free port of {live.host} (see the log)"
+            log(f"live view on {where_url}: Foxglove > Open connection > Foxglove WebSocket; layout: {LAYOUT_HINT}")
         deaths = _wait(procs, where, scenario, logs, t0, observe)
     except BaseException:
         _stop(procs)
@@ -254,11 +265,14 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
 
 
 CONTAINER = "container"
+LIVE_VIEW = "live_view"
+LAYOUT_HINT = "ros_ws/src/mr_bringup/config/foxglove_layout.json"
 
 
-def process_layout(scenario: Scenario, env: dict) -> dict[str, list[str]]:
-    """Which nodes (and the recorder) the container hosts, and which run in processes of their own."""
-    names = [*scenario.nodes, "recorder"]
+def process_layout(scenario: Scenario, env: dict, live: bool = False) -> dict[str, list[str]]:
+    """Which nodes (and the recorder, and the live view) the container hosts, and which run in processes of their
+    own."""
+    names = [*scenario.nodes, "recorder", *([LIVE_VIEW] if live else [])]
     if scenario.process == "per-node":
         return {CONTAINER: [], "own": names}
     own = [n for n in names if n in scenario.own_process or env.get(f"MRS_PREFIX_{n}")]

@@ -11,7 +11,9 @@ publishers: a sample still goes out on DDS whenever anything outside the process
 (another node, ``ros2 topic echo``, a viewer).  Subscriptions to topics published outside the
 process stay DDS subscriptions.  A topic with a publisher in the process is internal: a
 message another process publishes on it reaches no node of the container (as in a monolithic
-controller, internal links are not on the network; SECURITY.md).
+controller, internal links are not on the network; SECURITY.md).  A viewer that samples topics at a
+rate of its own (the live view) *taps* them instead of subscribing: the tap holds each topic's latest sample,
+updated on publication, with no delivery and no callback on the loop's thread.
 
 Pure Python, no rclpy: tested on its own.
 """
@@ -34,6 +36,7 @@ class IntraProcessBus:
         self.publishers: dict[str, str] = {}  # topic -> publishing node
         self.subscribers: dict[str, list[tuple[str, Callback]]] = collections.defaultdict(list)
         self._pending: collections.deque = collections.deque()
+        self.taps: dict[str, list] = {}  # topic -> [value, stamp_ns, count] of its latest sample
         self.delivered = 0
 
     def advertise(self, topic: str, node: str) -> None:
@@ -51,6 +54,11 @@ class IntraProcessBus:
     def subscribe(self, topic: str, node: str, callback: Callback) -> None:
         self.subscribers[absolute(topic)].append((node, callback))
 
+    def tap(self, topic: str) -> list:
+        """The cell ``[value, stamp_ns, count]`` that holds the latest sample published on ``topic`` (count: samples so
+        far), updated on every publication; a tap is no subscriber (nothing is delivered, no peer waits for it)."""
+        return self.taps.setdefault(absolute(topic), [0.0, 0, 0])
+
     def subscriber_count(self, topic: str) -> int:
         return len(self.subscribers.get(absolute(topic), ()))
 
@@ -58,6 +66,9 @@ class IntraProcessBus:
         """Queue ``value`` for every subscriber of ``topic`` (its absolute name) in the process."""
         for _, callback in self.subscribers.get(topic, ()):
             self._pending.append((callback, value, stamp_ns))
+        cell = self.taps.get(topic)
+        if cell is not None:
+            cell[0], cell[1], cell[2] = value, stamp_ns, cell[2] + 1
 
     def call_soon(self, fn: Callable[[], None]) -> None:
         """Queue ``fn()`` behind the deliveries pending now (a node that fires once the samples published with

@@ -52,3 +52,13 @@ def test_second_publisher_of_a_topic_is_refused():
     bus.advertise("damper/force", "damper")  # the same node again is fine
     with pytest.raises(ValueError, match="already has the publisher 'damper'"):
         bus.advertise("/damper/force", "rogue")
+
+
+def test_tap_holds_the_latest_sample_without_delivering():
+    bus = IntraProcessBus()
+    cell = bus.tap("plant/body_acceleration")
+    assert cell == [0.0, 0, 0] and bus.tap("/plant/body_acceleration") is cell
+    for k in range(3):
+        bus.publish("/plant/body_acceleration", 0.5 * k, 1000 * k)
+    assert cell == [1.0, 2000, 3]
+    assert bus.pending() == 0 and bus.subscriber_count("plant/body_acceleration") == 0  # no delivery, no peer
