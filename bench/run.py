@@ -1,5 +1,5 @@
-"""``./mrs bench [--json] [--only offline|solve_ivp|convergence|landing|ch4|ros|bags|workflow]``: the benchmarks
-of issues 7, 16 and 17 (bags, ``mrs sim`` wall time), figures printed as they come.
+"""``./mrs bench [--json] [--only offline|solve_ivp|convergence|landing|ch4|ros|live|bags|workflow]``: the benchmarks
+of issues 7, 16, 17 (bags, ``mrs sim`` wall time) and 20 (the live view's cost), figures printed as they come.
 
 Every timing is a ratio against a baseline measured in the same run (real time, the middleware's own
 ping-pong); the figures are written to ``bench/results.json`` and, with ``--json``, printed as one object.
@@ -18,6 +18,7 @@ import bench_bags  # noqa: E402
 import bench_ch4  # noqa: E402
 import bench_convergence  # noqa: E402
 import bench_landing  # noqa: E402
+import bench_live  # noqa: E402
 import bench_solve_ivp  # noqa: E402
 import bench_workflow  # noqa: E402
 
@@ -26,8 +27,8 @@ import bench_ros  # noqa: E402
 from bench_common import save  # noqa: E402
 
 SUITES = {"offline": bench_offline.run, "solve_ivp": bench_solve_ivp.run, "convergence": bench_convergence.run,
-          "landing": bench_landing.run, "ch4": bench_ch4.run, "ros": bench_ros.run, "bags": bench_bags.run,
-          "workflow": bench_workflow.run}
+          "landing": bench_landing.run, "ch4": bench_ch4.run, "ros": bench_ros.run, "live": bench_live.run,
+          "bags": bench_bags.run, "workflow": bench_workflow.run}
 
 
 def main(argv=None) -> int:

@@ -49,7 +49,8 @@ def _cpu_s(pid: int) -> float | None:
 
 
 def soak(minutes: float, scenario_name: str = "quarter_car_onoff", bag: pathlib.Path | None = None,
-         log=print, process: str | None = None) -> dict:
+         log=print, process: str | None = None, live=None) -> dict:
+    """``live``: a :class:`mr_bringup.live_view.LiveOptions`, the run served to Foxglove as it goes (``--live``)."""
     duration = minutes * 60.0
     scenario = load_scenario(scenario_name, mode="realtime", duration=duration).with_process(process)
     bag = pathlib.Path(bag or f"runs/soak-{time.strftime('%Y%m%d-%H%M%S')}")
@@ -66,7 +67,7 @@ def soak(minutes: float, scenario_name: str = "quarter_car_onoff", bag: pathlib.
         if int(elapsed) % 60 == 0:
             log(f"soak: {elapsed / 60:.1f} of {minutes:g} min")
 
-    run = run_graph(scenario, bag, log=log, observe=observe)
+    run = run_graph(scenario, bag, log=log, observe=observe, live=live)
     counts = _counts(run.bag)
     summaries = run.summaries
     publisher = {topics.absolute(t): name for name, spec in scenario.nodes.items() for t in spec.outputs}
