@@ -20,7 +20,7 @@ EXECUTABLES = {
     "mr_controllers": ["controller_node", "yield_controller_node"],
     "mr_estimation": ["sensor_node", "state_estimator"],
     "landing_impact": ["drop_test_node"],
-    "mr_bringup": ["bag_recorder"],
+    "mr_bringup": ["bag_recorder", "live_view"],
 }
 
 
@@ -56,11 +56,14 @@ def test_executable_starts_and_exits_on_sigint(clean_build, domain, tmp_path, pk
     args = [str(path), "--ros-args"]
     if exe == "bag_recorder":
         args += ["-p", f"bag:={tmp_path / 'bag'}", "-p", "topics:=['damper/force']"]
+    if exe == "live_view":
+        args += ["-p", "topics:=['plant/body_acceleration']", "-p", "port:=0"]
     env = isolated_env(domain)
     env["PYTHONPATH"] = os.pathsep.join(
         [str(p) for p in sorted((ws / "install").glob("*/lib/python3.11/site-packages"))] + [env.get("PYTHONPATH", "")])
     proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    started = _wait_for_line(proc, ("inputs connected", "recording "), timeout=120.0)  # up, kernels compiled
+    # up (the kernels compiled, the bag or the server open)
+    started = _wait_for_line(proc, ("inputs connected", "recording ", "topics in-process"), timeout=120.0)
     time.sleep(1.0)
     assert proc.poll() is None, started + proc.communicate()[0]
     t0 = time.monotonic()

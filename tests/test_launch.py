@@ -76,3 +76,17 @@ def test_launch_description_builds(name):
         expected_nodes(load_scenario(name)).values())
     with pytest.raises(RuntimeError, match="scenario"):  # scenario:= is required
         module.generate_launch_description().entities[0].execute(LaunchContext())
+
+
+def test_launch_with_the_live_view():
+    """``live:=PORT``: the live view node, last, with the recorder's topics and the run's clock mode."""
+    from mr_bringup.live_view import LiveOptions
+
+    specs = node_specs("quarter_car_onoff", live=LiveOptions(port=8800))
+    live = specs[-1]
+    assert (live["package"], live["executable"], live["name"]) == ("mr_bringup", "live_view", "live_view")
+    params = live["parameters"][0]
+    assert params["topics"] == specs[0]["parameters"][0]["topics"]
+    assert (params["port"], params["host"], params["rate_hz"], params["mode"]) == (8800, "127.0.0.1", 50.0,
+                                                                                  "lockstep")
+    assert "live_view" not in {s["name"] for s in node_specs("quarter_car_onoff")}

@@ -79,9 +79,10 @@ class FoxgloveClient:
             subs.append({"id": sid, "channelId": self.channels[topic]["id"]})
         self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
 
-    def collect(self, seconds: float, first_timeout: float = 60.0) -> dict[str, list[tuple[int, bytes, float]]]:
-        """Messages of the subscribed topics for ``seconds`` of wall time from the first one:
-        topic -> [(log time ns, payload, arrival monotonic s)]."""
+    def collect(self, seconds: float, first_timeout: float = 60.0,
+                until=lambda: False) -> dict[str, list[tuple[int, bytes, float]]]:
+        """Messages of the subscribed topics for ``seconds`` of wall time from the first one (or until the server
+        closes, or ``until()`` holds while nothing arrives): topic -> [(log time ns, payload, arrival monotonic s)]."""
         got: dict[str, list] = {t: [] for t in self._subs.values()}
         start = None
         deadline = time.monotonic() + first_timeout
@@ -91,8 +92,12 @@ class FoxgloveClient:
             if now >= end:
                 break
             try:
-                item = self._handle(self.ws.recv(timeout=end - now))
-            except (TimeoutError, ConnectionClosed):  # the time is up, or the server closed (the run ended)
+                item = self._handle(self.ws.recv(timeout=min(end - now, 0.3)))
+            except TimeoutError:
+                if until() or time.monotonic() >= end:
+                    break
+                continue
+            except ConnectionClosed:  # the server closed (the run ended)
                 break
             if item is not None and item[0] in got:
                 start = start if start is not None else time.monotonic()

@@ -77,11 +77,8 @@ def cmd_run(args) -> dict:
     bag = pathlib.Path(args.bag) if args.bag else _default_bag(scenario.name, "run")
     exchange = schedule_of(scenario).describe()
     _progress(exchange)
-    live = None
-    if args.live is not None:
-        live = live_view.LiveOptions(port=args.live, host=args.live_host, rate_hz=args.live_rate)
     run = run_graph(scenario, bag, storage=args.storage, log=_progress, compression=args.compression,
-                    metadata=provenance(scenario), net=net, live=live)
+                    metadata=provenance(scenario), net=net, live=_live(args))
     result = analyze_bag(run.bag, skip_s=scenario.skip_s, plots=not args.no_plots)
     result["wall_s"] = run.wall_s
     result["exchange"] = exchange
@@ -317,7 +314,7 @@ def _names(text: str | None) -> list[str] | None:
 def cmd_soak(args) -> dict:
     from mr_bringup.soak import soak
 
-    return soak(args.minutes, args.scenario, args.bag, log=_progress, process=args.process)
+    return soak(args.minutes, args.scenario, args.bag, log=_progress, process=args.process, live=_live(args))
 
 
 def cmd_bag_repair(args) -> dict:
@@ -330,6 +327,14 @@ def cmd_export(args) -> dict:
     from mr_analysis.export import export
 
     return export(args.bag, args.format, args.out, force=args.force)
+
+
+def cmd_view(args) -> dict:
+    """Serve a recorded bag to Foxglove (mr_bringup.bag_view), progress on stderr."""
+    from mr_bringup.bag_view import view_bag
+
+    return view_bag(args.bag, speed=args.speed, host=args.host, port=args.port, rate_hz=args.rate, loop=args.loop,
+                    log=_progress)
 
 
 def cmd_tune_fl(args) -> dict:
@@ -559,6 +564,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--scenario", default="quarter_car_onoff", help="scenario (default quarter_car_onoff)")
     sp.add_argument("--bag", help="output bag (default runs/soak-<time>)")
     sp.add_argument("--process", choices=("composed", "per-node"), help="process layout (default: the scenario's)")
+    _live_options(sp, "--live", "watch the soak in Foxglove: serve every graph topic over the Foxglove WebSocket "
+                  "protocol on PORT")
 
     sp = verb("net-setup", cmd_net_setup, "make a CA, per-host certificates and keys, and a Fast DDS profile per host "
               "for graphs across machines over TCPv4 with mutual TLS (SECURITY.md); --json prints "
@@ -593,6 +600,15 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", help="output file (default beside the bag: BAG.csv, BAG.parquet or BAG.mat)")
     sp.add_argument("--force", action="store_true", help="replace --out if it exists (refused otherwise)")
 
+    sp = verb("view", cmd_view, "play a recorded bag (MCAP or sqlite3) to Foxglove over the Foxglove WebSocket "
+              "protocol at a chosen speed, with Foxglove's play, pause, seek and speed controls; the layout "
+              "config/foxglove_layout.json shows it as it shows a live run")
+    sp.add_argument("bag", help="rosbag2 bag directory (MCAP or sqlite3), or one .mcap or .db3 file")
+    sp.add_argument("--speed", type=float, default=1.0, metavar="X", help="playback speed, x real time (default 1; "
+                    "more than 0, at most 1000)")
+    _live_options(sp, "--port", "serve the bag over the Foxglove WebSocket protocol on PORT")
+    sp.add_argument("--loop", action="store_true", help="start again at the end (until Ctrl-C)")
+
     verb("list", cmd_list, "list the shipped scenarios")
     return p
 
@@ -608,6 +624,13 @@ def _table_options(sp) -> None:
     sp.add_argument("--scheduler", metavar="ADDRESS", help="run the batches on the Dask scheduler at ADDRESS (e.g. "
                     "tcp://host:8786; its workers need the workspace sourced) or 'local' (an embedded cluster, one "
                     "worker process per core); default: in this process")
+
+
+def _live(args) -> live_view.LiveOptions | None:
+    """The ``--live`` options of ``run`` and ``soak`` (None: no live view)."""
+    if args.live is None:
+        return None
+    return live_view.LiveOptions(port=args.live, host=args.live_host, rate_hz=args.live_rate)
 
 
 def _live_options(sp, flag: str, text: str) -> None:
@@ -686,6 +709,12 @@ def human(verb: str, result: dict) -> None:
         for name in result["scenarios"]:
             print(f"{name:{width}s}  {result['descriptions'][name]}")
         print(f"\n(scenario files in {result['directory']})")
+    elif verb == "view":
+        print(f"{result['messages_sent']} of {result['messages_in_bag']} messages sent on {len(result['topics'])} "
+              f"topics: {result['duration_s']:.3f} s of bag in {result['wall_s']:.2f} s at {result['speed']:g}x "
+              f"({result['url']})" + (", interrupted" if result["interrupted"] else ""))
+        for topic, msgtype in result["skipped_topics"].items():
+            print(f"  skipped {topic}: {msgtype} is not in the ROS 2 Jazzy type store")
     elif verb == "demo":
         from mr_bringup import demo as demo_mod
 

@@ -37,16 +37,17 @@ def check_rate(rate_hz: float) -> float:
     return float(rate_hz)
 
 
-def check_endpoint(host: str, port: int) -> None:
+def check_endpoint(host: str, port: int, option: str = "--live PORT") -> None:
     """Refuse an address the server could not listen on, before anything starts: a port outside 0..65535, a
-    host that is not an address of this machine, or a port already in use (0: any free port)."""
+    host that is not an address of this machine, or a port already in use (0: any free port); ``option`` is the
+    command-line option that chooses another port."""
     if not 0 <= port <= 65535:
         raise ValueError(f"live view port {port} is invalid; allowed: 1 to 65535, or 0 for any free port")
     with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM) as s:
         try:
             s.bind((host, port))
         except OSError as exc:
-            why = ("is in use; choose another with --live PORT" if exc.errno == errno.EADDRINUSE
+            why = (f"is in use; choose another with {option}" if exc.errno == errno.EADDRINUSE
                    else f"cannot be bound ({exc.strerror}); allowed: an address of this machine, e.g. 127.0.0.1")
             raise ValueError(f"live view address {host}:{port} {why}") from None
 
@@ -100,6 +101,10 @@ class LiveServer:
 
     def broadcast_time(self, t_ns: int) -> None:
         self.server.broadcast_time(t_ns)
+
+    def broadcast_playback_state(self, state) -> None:
+        """A player's state (:class:`foxglove.websocket.PlaybackState`) to every client."""
+        self.server.broadcast_playback_state(state)
 
     def close(self) -> None:
         for ch in self.channels.values():
