@@ -26,7 +26,7 @@ from mr_analysis.bags import TYPESTORE, BagWriter
 from mr_bringup import bag_view, cli, live_view
 from mr_bringup.bag_view import BagPlayer, Decimator, PlaybackClock
 from mr_runtime import cdr
-from mrs_testing.foxglove_client import SUBPROTOCOLS, FoxgloveClient, float64
+from mrs_testing.foxglove_client import SUBPROTOCOLS, FoxgloveClient, float64, free_tcp_port
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -411,15 +411,34 @@ def test_bad_rate_and_endpoint_refused(bag):
 def test_cli_options(bag):
     args = cli.build_parser().parse_args(["view", str(bag), "--speed", "2"])
     assert args.func is cli.cmd_view
-    assert (args.bag, args.speed, args.port, args.host, args.rate, args.loop, args.json) == (
-        str(bag), 2.0, live_view.DEFAULT_PORT, live_view.DEFAULT_HOST, live_view.DEFAULT_RATE_HZ, False, False)
+    assert (args.bag, args.speed, args.port, args.host, args.rate, args.loop, args.no_wait, args.json) == (
+        str(bag), 2.0, live_view.DEFAULT_PORT, live_view.DEFAULT_HOST, live_view.DEFAULT_RATE_HZ, False, False, False)
     args = cli.build_parser().parse_args(["view", str(bag), "--port", "0", "--host", "::1", "--rate", "10",
                                           "--loop", "--json"])
     assert (args.port, args.host, args.rate, args.loop, args.json) == (0, "::1", 10.0, True, True)
 
 
+@pytest.mark.timeout(60)
+def test_view_waits_for_a_client_before_playing(bag):
+    """``mrs view`` (without --no-wait) plays from the first subscription: a client that connects late still gets
+    the bag from its start."""
+    port, out = free_tcp_port(), {}
+    thread = threading.Thread(target=lambda: out.update(bag_view.view_bag(bag, speed=20.0, port=port)), daemon=True)
+    thread.start()
+    time.sleep(1.0)  # the bag (0.3 s of wall time at 20x) would be over by now had it not waited
+    client = FoxgloveClient(f"ws://127.0.0.1:{port}", timeout=20.0)
+    try:
+        client.read_until(lambda c: BODY in c.channels, timeout=10.0)
+        client.subscribe(BODY)
+        data = client.collect(30.0, first_timeout=10.0, until=lambda: not thread.is_alive())[BODY]
+    finally:
+        client.close()
+    thread.join(10.0)
+    assert data and data[0][0] == 0 and out["messages_sent"] > 0 and not out["interrupted"]
+
+
 def test_cli_view_json_and_errors(bag, tmp_path, capsys):
-    assert cli.main(["view", str(bag), "--speed", "200", "--port", "0", "--rate", "1000", "--json"]) == 0
+    assert cli.main(["view", str(bag), "--speed", "200", "--port", "0", "--rate", "1000", "--no-wait", "--json"]) == 0
     out, err = capsys.readouterr()
     result = json.loads(out)
     assert result["bag"] == str(bag) and result["messages_in_bag"] == 2 * N + len(DIAG_NS)

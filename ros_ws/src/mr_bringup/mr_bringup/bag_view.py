@@ -373,6 +373,16 @@ class BagPlayer:
                              f"({', '.join(f'{t}: {m}' for t, m in self.skipped.items())}); nothing to play")
         return conns
 
+    def wait_for_client(self, server, poll_s: float = 0.2) -> None:
+        """Advertise the channels and wait until a client subscribes to one, so playback starts when someone
+        watches, not before Foxglove has connected (Ctrl-C stops the wait)."""
+        self.server = server
+        self.open_channels(server)
+        self.log(f"view: waiting for a client on {server.url} (Foxglove: Open connection > Foxglove WebSocket; "
+                 "Ctrl-C to stop)")
+        while not self.listener.subscribed.wait(poll_s):
+            pass
+
     def run(self, server) -> dict:
         """Play the bag on ``server`` (:meth:`serve`, or any object with its ``channel``, ``broadcast_time``,
         ``url`` and ``port``) until its end (every loop's, with ``loop``: until :meth:`stop` or Ctrl-C); the
@@ -474,9 +484,11 @@ class BagPlayer:
 
 
 def view_bag(bag: str | pathlib.Path, speed: float = 1.0, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
-             rate_hz: float = DEFAULT_RATE_HZ, loop: bool = False, log: Log | None = None) -> dict:
+             rate_hz: float = DEFAULT_RATE_HZ, loop: bool = False, log: Log | None = None,
+             wait: bool = True) -> dict:
     """``mrs view``: serve the bag at ``bag`` to Foxglove on ``host:port`` at ``speed`` [x real time], at most
-    ``rate_hz`` messages per wall second and topic, until its end (``loop``: until Ctrl-C); the result:
+    ``rate_hz`` messages per wall second and topic, from the first client's subscription (``wait``; else at
+    once) until its end (``loop``: until Ctrl-C); the result:
     bag, url, port, topics, skipped_topics, messages_sent, messages_in_bag, duration_s (bag), wall_s, speed,
     rate_hz, loops, interrupted.  Every argument is checked before the server starts."""
     check_speed(speed)
@@ -485,6 +497,12 @@ def view_bag(bag: str | pathlib.Path, speed: float = 1.0, host: str = DEFAULT_HO
     with BagPlayer(bag, speed=speed, rate_hz=rate_hz, loop=loop, log=log) as player:
         server = player.serve(host, port)
         try:
+            if wait:
+                try:
+                    player.wait_for_client(server)
+                except KeyboardInterrupt:
+                    player.interrupted = True
+                    return player.result()
             return player.run(server)
         finally:
             server.close()

@@ -334,7 +334,7 @@ def cmd_view(args) -> dict:
     from mr_bringup.bag_view import view_bag
 
     return view_bag(args.bag, speed=args.speed, host=args.host, port=args.port, rate_hz=args.rate, loop=args.loop,
-                    log=_progress)
+                    log=_progress, wait=not args.no_wait)
 
 
 def cmd_tune_fl(args) -> dict:
@@ -608,6 +608,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "more than 0, at most 1000)")
     _live_options(sp, "--port", "serve the bag over the Foxglove WebSocket protocol on PORT")
     sp.add_argument("--loop", action="store_true", help="start again at the end (until Ctrl-C)")
+    sp.add_argument("--no-wait", action="store_true", help="start playing at once (default: when the first "
+                    "client subscribes)")
 
     verb("list", cmd_list, "list the shipped scenarios")
     return p
