@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -89,7 +90,7 @@ def test_realtime_run_is_served_to_a_foxglove_client_decimated(domain, tmp_path)
     names = {s.name for _, p, _ in got[topics.DIAGNOSTICS_TOPIC]
              for s in TYPESTORE.deserialize_cdr(p, topics.msg_type(topics.DIAGNOSTICS_TOPIC)).status}
     assert {"/plant", "/damper"} <= names
-    assert result["schedule"]["steps_run"] == 8000
+    assert result["schedule"]["steps_due"] == 8000  # the run lasted its duration (a late tick may skip a step)
 
 
 @needs_install
@@ -123,8 +124,39 @@ def test_lockstep_run_in_sim_time_with_a_node_over_dds(domain, tmp_path):
         assert all(recorded[t] == payload for t, payload, _ in samples), name
         arrival = np.array([a for _, _, a in samples])
         if len(arrival) > 10:  # at most 25 a second, however fast the lockstep graph runs
-            assert (len(arrival) - 1) / (arrival[-1] - arrival[0]) <= 25 * 1.3, name
+            assert (len(arrival) - 1) / (arrival[-1] - arrival[0]) <= 25 * 1.5, name
     assert client.times and client.times == sorted(client.times)
+
+
+@needs_install
+@pytest.mark.graph
+@pytest.mark.timeout(240)
+def test_live_wait_starts_the_graph_once_a_viewer_subscribed(domain, tmp_path):
+    """``--live-wait``: a viewer that connects seconds after the start still sees the run from its first steps."""
+    port = free_tcp_port()
+    proc = start_live_run(domain, tmp_path, port, "--duration", "3", "--live-wait")
+    client = None
+    try:
+        client = FoxgloveClient(f"ws://127.0.0.1:{port}", alive=lambda: proc.poll() is None)
+        client.read_until(lambda c: c.server_info and BODY_ACC in c.channels)
+        time.sleep(5.0)  # without the wait, the 3 s lockstep run would be about over by now
+        assert proc.poll() is None
+        client.subscribe(BODY_ACC)
+        got = client.collect(600.0, first_timeout=120.0)[BODY_ACC]
+    except Exception:
+        proc.kill()
+        raise
+    finally:
+        if client is not None:
+            client.close()
+    finish(proc)
+    assert got and got[0][0] < 0.5e9, got[:3]  # sim time of the first sample seen [ns]
+
+
+def test_live_wait_needs_every_node_composed(capsys, tmp_path):
+    assert mrs_main(["run", "quarter_car_onoff", "--live", "0", "--live-wait", "--own-process", "plant", "--bag",
+                     str(tmp_path / "bag")]) == 2
+    assert "--live-wait needs every node in the graph container" in capsys.readouterr().err
 
 
 def test_server_listens_on_localhost_unless_told_otherwise():

@@ -34,11 +34,19 @@ import threading
 import time
 from collections.abc import Callable
 
-from foxglove.websocket import PlaybackCommand, PlaybackState, PlaybackStatus, ServerListener
+from foxglove.websocket import PlaybackCommand, PlaybackState, PlaybackStatus
 from rosbags.rosbag2 import Reader, ReaderError
 from rosbags.typesys import TypesysError
 
-from mr_bringup.live_view import DEFAULT_HOST, DEFAULT_PORT, DEFAULT_RATE_HZ, LiveServer, check_endpoint, check_rate
+from mr_bringup.live_view import (
+    DEFAULT_HOST,
+    DEFAULT_PORT,
+    DEFAULT_RATE_HZ,
+    LiveServer,
+    SubscriptionListener,
+    check_endpoint,
+    check_rate,
+)
 from mr_core import topics
 
 #: Playback speed [x real time]: more than the first, at most the second.
@@ -234,16 +242,13 @@ class Decimator:
         self._last.clear()
 
 
-class PlaybackListener(ServerListener):
+class PlaybackListener(SubscriptionListener):
     """The server's listener: Foxglove's playback controls go to :meth:`BagPlayer.control` (on the SDK's
     thread); ``subscribed`` is set at the first subscription of any client."""
 
     def __init__(self, player: BagPlayer) -> None:
+        super().__init__()
         self.player = player
-        self.subscribed = threading.Event()
-
-    def on_subscribe(self, client, channel) -> None:
-        self.subscribed.set()
 
     def on_playback_control_request(self, playback_control_request) -> PlaybackState:
         return self.player.control(playback_control_request)
@@ -380,8 +385,7 @@ class BagPlayer:
         self.open_channels(server)
         self.log(f"view: waiting for a client on {server.url} (Foxglove: Open connection > Foxglove WebSocket; "
                  "Ctrl-C to stop)")
-        while not self.listener.subscribed.wait(poll_s):
-            pass
+        server.wait_for_client(poll_s=poll_s)
 
     def run(self, server) -> dict:
         """Play the bag on ``server`` (:meth:`serve`, or any object with its ``channel``, ``broadcast_time``,

@@ -632,7 +632,7 @@ def _live(args) -> live_view.LiveOptions | None:
     """The ``--live`` options of ``run`` and ``soak`` (None: no live view)."""
     if args.live is None:
         return None
-    return live_view.LiveOptions(port=args.live, host=args.live_host, rate_hz=args.live_rate)
+    return live_view.LiveOptions(port=args.live, host=args.live_host, rate_hz=args.live_rate, wait=args.live_wait)
 
 
 def _live_options(sp, flag: str, text: str) -> None:
@@ -648,6 +648,9 @@ def _live_options(sp, flag: str, text: str) -> None:
     sp.add_argument(f"{prefix}rate", type=float, default=live_view.DEFAULT_RATE_HZ, metavar="HZ",
                     help=f"messages per second and topic sent to the viewer (default {live_view.DEFAULT_RATE_HZ:g}; "
                     f"{lo:g} to {hi:g})")
+    if flag == "--live":
+        sp.add_argument("--live-wait", action="store_true", help="start the graph only once a viewer has "
+                        "subscribed, so it sees the run from its first step (every node composed)")
 
 
 def _set_option(sp, note: str = "") -> None:

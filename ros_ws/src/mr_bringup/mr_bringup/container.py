@@ -75,16 +75,18 @@ def main(args=None) -> None:
     try:
         specs, with_recorder, with_live = parse(remove_ros_args(argv)[1:])
         bus = IntraProcessBus()
+        if with_live:  # first: with wait_for_client, no node exists (so none steps) until someone watches
+            from mr_bringup.live_view_node import LiveViewNode
+
+            viewer = LiveViewNode(bus=bus)
+            if viewer.wait and not viewer.wait_for_client():
+                raise ExternalShutdownException()
         nodes = [node_class(path)(name, bus=bus) for name, path in specs]
         if with_recorder:
             from mr_bringup.recorder_node import RecorderNode
 
             recorder = RecorderNode(bus=bus)
             signal.signal(signal.SIGUSR1, lambda *_: recorder.end_of_run())
-        if with_live:
-            from mr_bringup.live_view_node import LiveViewNode
-
-            viewer = LiveViewNode(bus=bus)
         extra = [n for n in (recorder, viewer) if n is not None]
         pacer = next((n for n in nodes if n.ROLE is Role.PACER), None)
         host = Host([*nodes, *extra], bus)

@@ -41,7 +41,7 @@ def node_specs(scenario_name: str, bag: str | None = None, mode: str | None = No
     if live is not None:
         specs.append(dict(package="mr_bringup", executable="live_view", name=LIVE_VIEW, output="screen",
                           parameters=[live.parameters(specs[0]["parameters"][0]["topics"], scenario.mode,
-                                                      scenario.h)]))
+                                                      scenario.h, scenario.steps)]))
     return specs
 
 

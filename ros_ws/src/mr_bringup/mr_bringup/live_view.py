@@ -8,26 +8,28 @@ running graph, the bag player (:mod:`mr_bringup.bag_view`) from a recorded bag.
 
 The server listens on ``127.0.0.1`` unless told otherwise: the protocol has no authentication, and a client may
 read every topic (SECURITY.md).  Data is decimated to a rate a viewer can draw (``DEFAULT_RATE_HZ`` per topic);
-the bags keep every step.
+the bags keep every step.  Clients negotiate the WebSocket subprotocol ``foxglove.sdk.v1`` (foxglove-sdk 0.30.3
+refuses a client that offers only the older ``foxglove.websocket.v1``).
 """
 
 from __future__ import annotations
 
 import errno
 import socket
+import threading
 from dataclasses import dataclass
 
 import foxglove
 from foxglove import Capability
+from foxglove.websocket import ServerListener
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
 #: Messages per second and topic that reach the viewer (the 1 kHz loop's samples, decimated).
 DEFAULT_RATE_HZ = 50.0
 RATE_RANGE_HZ = (0.1, 1000.0)
-#: The foxglove-sdk's subprotocols: ``foxglove.sdk.v1`` (current SDKs) and ``foxglove.websocket.v1`` (older
-#: clients); the server accepts either.
-SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
+#: What the live view logs once a viewer subscribed (``--live-wait``: the graph starts then; the runner reads it).
+VIEWER_SUBSCRIBED = "a client subscribed; starting the graph"
 
 
 def check_rate(rate_hz: float) -> float:
@@ -71,6 +73,8 @@ class LiveServer:
 
     def __init__(self, name: str, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, time: bool = False,
                  playback_range: tuple[int, int] | None = None, listener=None) -> None:
+        listener = listener if listener is not None else SubscriptionListener()
+        self.listener = listener
         self.context = foxglove.Context()
         self.host = host
         try:
@@ -90,6 +94,13 @@ class LiveServer:
     def url(self) -> str:
         host = f"[{self.host}]" if ":" in self.host else self.host
         return f"ws://{host}:{self.port}"
+
+    def wait_for_client(self, stop=lambda: False, poll_s: float = 0.2) -> bool:
+        """Block until a client subscribes to a channel (True), or ``stop()`` holds (False)."""
+        while not self.listener.subscribed.wait(poll_s):
+            if stop():
+                return False
+        return True
 
     def channel(self, topic: str, msgtype: str) -> foxglove.Channel:
         """The channel of ``topic`` (absolute ROS name), created on first use and advertised to every client."""
@@ -112,6 +123,16 @@ class LiveServer:
         self.server.stop()
 
 
+class SubscriptionListener(ServerListener):
+    """The server's listener: ``subscribed`` is set at the first subscription of any client."""
+
+    def __init__(self) -> None:
+        self.subscribed = threading.Event()
+
+    def on_subscribe(self, client, channel) -> None:
+        self.subscribed.set()
+
+
 @dataclass(frozen=True)
 class LiveOptions:
     """Where and how fast a run is served to Foxglove (``mrs run --live [PORT] --live-host H --live-rate HZ``)."""
@@ -119,12 +140,14 @@ class LiveOptions:
     port: int = DEFAULT_PORT
     host: str = DEFAULT_HOST
     rate_hz: float = DEFAULT_RATE_HZ
+    wait: bool = False  # the graph starts once a client subscribes (``--live-wait``; composed layouts only)
 
     def check(self) -> None:
         check_rate(self.rate_hz)
         check_endpoint(self.host, self.port)
 
-    def parameters(self, graph_topics: list[str], mode: str, h: float) -> dict:
+    def parameters(self, graph_topics: list[str], mode: str, h: float, steps: int) -> dict:
         """The live view node's parameters."""
-        return {"topics": list(graph_topics), "mode": mode, "h": float(h), "rate_hz": float(self.rate_hz),
-                "host": self.host, "port": int(self.port)}
+        return {"topics": list(graph_topics), "mode": mode, "h": float(h), "steps": int(steps),
+                "rate_hz": float(self.rate_hz),
+                "host": self.host, "port": int(self.port), "wait_for_client": bool(self.wait)}

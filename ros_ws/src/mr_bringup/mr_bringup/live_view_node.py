@@ -17,7 +17,9 @@ on its own (``ros2 run mr_bringup live_view``, ``--process per-node``, topics of
 
 ``/diagnostics`` and ``/mrs/events`` are passed through as they come (once a second, and on every event).  In
 lockstep the server also advertises the graph's sim time (Foxglove's ``time`` capability), from ``/clock``.
-The server listens on ``host`` = 127.0.0.1 unless told otherwise (SECURITY.md).
+The server listens on ``host`` = 127.0.0.1 unless told otherwise (SECURITY.md).  With ``wait_for_client`` the
+graph container builds the graph's nodes only once a client has subscribed, so nothing steps before someone
+watches.
 
     ros2 run mr_bringup live_view --ros-args -p topics:="['plant/body_acceleration']" -p port:=8765
 """
@@ -59,6 +61,10 @@ class LiveViewNode(Node):
         self.mode = param("mode", "lockstep", "clock mode of the graph: lockstep (sim time) or realtime")
         self.h = param("h", 1e-3, "exchange step [s]: in lockstep the k-th message of a topic is logged at k h",
                        floating_point_range=[FloatingPointRange(from_value=1e-6, to_value=1.0)])
+        steps = param("steps", 0, "lockstep: the run's steps; the samples past them (a sampled element's token "
+                      "beyond the end) are not shown, as the bag does not hold them (0: no limit)",
+                      integer_range=[IntegerRange(from_value=0, to_value=2**62, step=1)])
+        self.end_ns = int(round(steps * self.h * 1e9)) if self.mode == "lockstep" and steps else None
         lo, hi = live_view.RATE_RANGE_HZ
         self.rate_hz = live_view.check_rate(param(
             "rate_hz", live_view.DEFAULT_RATE_HZ, "messages per second and topic sent to the viewer [Hz]",
@@ -67,6 +73,8 @@ class LiveViewNode(Node):
                      "protocol has no authentication, SECURITY.md)")
         port = param("port", live_view.DEFAULT_PORT, "TCP port to listen on (0: any free port)",
                      integer_range=[IntegerRange(from_value=0, to_value=65535, step=1)])
+        self.wait = param("wait_for_client", False, "in the graph container: build the graph's nodes only once a "
+                          "client has subscribed, so the viewer sees the run from its first step")
         unknown = [t for t in wanted if topics.absolute(t) != topics.CLOCK_TOPIC and t.lstrip("/") not in topics.TOPICS]
         if not wanted or unknown:
             raise ValueError(f"live_view: parameter 'topics' must list contract topics; {unknown or 'none given'} "
@@ -87,6 +95,14 @@ class LiveViewNode(Node):
         self.create_timer(1.0 / self.rate_hz, self._sample, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"live view on {self.server.url}: {len(self.names)} topics at {self.rate_hz:g} Hz "
                                "(Foxglove: Open connection > Foxglove WebSocket)")
+
+    def wait_for_client(self) -> bool:
+        """Block until a client subscribes (True) or the process is shut down (False)."""
+        self.get_logger().info(f"live view: waiting for a client on {self.server.url} before the graph starts")
+        if not self.server.wait_for_client(stop=lambda: not rclpy.ok(context=self.context)):
+            return False
+        self.get_logger().info(f"live view: {live_view.VIEWER_SUBSCRIBED}")
+        return True
 
     def connect(self) -> None:
         """Tap the topics of this process's nodes; subscribe over DDS to the others and to the diagnostics."""
@@ -119,6 +135,8 @@ class LiveViewNode(Node):
                 continue
             self._seen[name] = cell[2]
             value, stamp_ns = cell[0], cell[1]
+            if self.end_ns is not None and stamp_ns > self.end_ns:
+                continue
             if name == topics.CLOCK_TOPIC:
                 self.sim_ns = stamp_ns
             channels[name].log(cdr.encode(name, value, stamp_ns, bus.publishers.get(name, "")), log_time=stamp_ns)
@@ -137,6 +155,8 @@ class LiveViewNode(Node):
             if self.mode == "lockstep":  # the k-th message on a topic belongs to step k (DESIGN 4)
                 seq = info.get("publication_sequence_number")
                 t_ns = int(round((seq - 1) * self.h * 1e9)) if seq else self.sim_ns
+                if self.end_ns is not None and t_ns > self.end_ns:
+                    continue
             else:
                 t_ns = info["source_timestamp"]
             channels[name].log(raw, log_time=t_ns)

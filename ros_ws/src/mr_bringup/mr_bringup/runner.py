@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 
 import yaml
 
+from mr_bringup.live_view import VIEWER_SUBSCRIBED
 from mr_bringup.scenario import NodeSpec, Scenario
 from mr_core import topics
 from mr_sim.dataflow import schedule_of
@@ -212,9 +213,13 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
         params = {"recorder": rec_params, **{name: node_parameters(spec, scenario, peers, tokens)
                                               for name, spec in scenario.nodes.items()}}
         if live is not None:
-            params[LIVE_VIEW] = live.parameters(rec_params["topics"], scenario.mode, scenario.h)
+            params[LIVE_VIEW] = live.parameters(rec_params["topics"], scenario.mode, scenario.h, scenario.steps)
         pfiles = {name: write_params(logs / f"{name}.params.yaml", {name: p}) for name, p in params.items()}
         layout = process_layout(scenario, env, live is not None)
+        apart = [n for n in layout["own"] if n != "recorder"]
+        if live is not None and live.wait and apart:
+            raise GraphError(f"--live-wait needs every node in the graph container (it builds them once a viewer "
+                             f"has subscribed); in processes of their own: {', '.join(apart)}")
         if net is not None:
             net.check_layout(layout["own"], {n for n in layout["own"] if env.get(f"MRS_PREFIX_{n}")})
         for node, (package, exe) in scenario.companions.items():  # e.g. the bridge's UDP rig target
@@ -246,7 +251,8 @@ def run_graph(scenario: Scenario, bag: pathlib.Path, storage: str = "mcap", log=
         if live is not None:
             where_url = f"ws://{live.host}:{live.port}" if live.port else f"a free port of {live.host} (see the log)"
             log(f"live view on {where_url}: Foxglove > Open connection > Foxglove WebSocket; layout: {LAYOUT_HINT}")
-        deaths = _wait(procs, where, scenario, logs, t0, observe)
+        deaths = _wait(procs, where, scenario, logs, t0, observe,
+                       waiting_for_viewer=logs / "container.log" if live is not None and live.wait else None)
     except BaseException:
         _stop(procs)
         if bag.exists():
@@ -333,8 +339,10 @@ def _spawn(exe: pathlib.Path, args: list[str], log: pathlib.Path, env: dict, pre
 
 
 def _wait(procs: dict[str, subprocess.Popen], where: dict[str, str], scenario: Scenario, logs: pathlib.Path,
-          t0: float, observe=None) -> list[dict]:
-    """Until the pacer finishes; lockstep: any death fails the run; realtime: deaths become events."""
+          t0: float, observe=None, waiting_for_viewer: pathlib.Path | None = None) -> list[dict]:
+    """Until the pacer finishes; lockstep: any death fails the run; realtime: deaths become events.
+    ``waiting_for_viewer``: the log in which the live view says that a viewer subscribed; the run's time budget
+    starts only then."""
     pacer = where[next(name for name, spec in scenario.nodes.items() if spec.role == "pacer")]
     recorder = where["recorder"]
     # a hang guard: lockstep runs as fast as its slowest step (the landing strut's numpy step takes ~10 ms)
@@ -343,8 +351,12 @@ def _wait(procs: dict[str, subprocess.Popen], where: dict[str, str], scenario: S
     deadline = time.monotonic() + budget
     events: list[dict] = []
     dead: set[str] = set()
-    observed = t0
+    observed = checked = t0
     while procs[pacer].poll() is None:
+        if waiting_for_viewer is not None and time.monotonic() - checked >= 0.5:
+            checked, deadline = time.monotonic(), time.monotonic() + budget
+            if VIEWER_SUBSCRIBED in waiting_for_viewer.read_text(errors="replace"):
+                waiting_for_viewer = None
         if observe is not None and time.monotonic() - observed >= 1.0:
             observed = time.monotonic()
             observe({n: p.pid for n, p in procs.items() if p.poll() is None}, observed - t0)
