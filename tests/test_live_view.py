@@ -191,3 +191,14 @@ def test_a_busy_port_is_refused_before_the_graph_starts(capsys, tmp_path):
         busy.close()
     assert "is in use; choose another with --live PORT" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("topic", sorted(topics.TOPICS))
+def test_every_contract_topic_has_its_ros2_schema(topic):
+    """Each graph topic (Float64, WrenchStamped, Imu, ...) is advertised with its full ROS 2 definition."""
+    msgtype = topics.msg_type(topic)
+    schema = live_view.ros2_schema(msgtype)
+    assert (schema.name, schema.encoding) == (msgtype, "ros2msg")
+    assert schema.data.decode() == TYPESTORE.generate_msgdef(msgtype, ros_version=2)[0]
+    if msgtype == topics.IMU:
+        assert "geometry_msgs/Vector3 linear_acceleration" in schema.data.decode()
