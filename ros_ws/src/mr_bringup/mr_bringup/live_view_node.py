@@ -149,16 +149,16 @@ class LiveViewNode(Node):
             if newest is None:
                 continue
             raw, info = newest
-            if name == topics.CLOCK_TOPIC:
+            if name == topics.CLOCK_TOPIC:  # the sim time it carries
                 sec, nsec = _CLOCK.unpack_from(raw, 4)
-                self.sim_ns = sec * 1_000_000_000 + nsec
-            if self.mode == "lockstep":  # the k-th message on a topic belongs to step k (DESIGN 4)
+                t_ns = self.sim_ns = sec * 1_000_000_000 + nsec
+            elif self.mode == "lockstep":  # the k-th message on a topic belongs to step k (DESIGN 4)
                 seq = info.get("publication_sequence_number")
                 t_ns = int(round((seq - 1) * self.h * 1e9)) if seq else self.sim_ns
-                if self.end_ns is not None and t_ns > self.end_ns:
-                    continue
             else:
                 t_ns = info["source_timestamp"]
+            if self.end_ns is not None and t_ns > self.end_ns:
+                continue
             channels[name].log(raw, log_time=t_ns)
             self.sent += 1
         if self.mode == "lockstep" and self.sim_ns:
