@@ -183,12 +183,17 @@ def test_net_plan_refuses_profiles_that_would_be_ignored_or_bind_nothing(setup):
 def run_over_tls(setup, tmp_path, domain, *args) -> tuple[dict, str, dict]:
     """``mrs run quarter_car_onoff ARGS`` over this host's profile, sniffing the loopback: the result, stderr and
     the TCP sessions to or from the host's ports."""
-    with Sniffer("lo") as lo:
-        proc = subprocess.run([sys.executable, "-m", "mr_bringup.cli", "run", "quarter_car_onoff", "--duration", "3",
-                               "--no-plots", "--json", "--bag", str(tmp_path / "bag"), *args,
-                               "--net-profile", setup["profiles"]["127.0.0.1"]],
-                              env=isolated_env(domain), capture_output=True, text=True, timeout=200)
+    for attempt in range(2):  # a failed TLS handshake is not retried by Fast DDS 2.14 (the runner names it): once more
+        with Sniffer("lo") as lo:
+            proc = subprocess.run([sys.executable, "-m", "mr_bringup.cli", "run", "quarter_car_onoff", "--duration",
+                                   "3", "--no-plots", "--json", "--bag", str(tmp_path / f"bag{attempt}"), *args,
+                                   "--net-profile", setup["profiles"]["127.0.0.1"]],
+                                  env=isolated_env(domain), capture_output=True, text=True, timeout=200)
+        if proc.returncode == 0 or "a TLS handshake failed" not in proc.stderr:
+            break
+        print(f"attempt {attempt + 1}: {proc.stderr.strip().splitlines()[-1]}")
     assert proc.returncode == 0, proc.stderr[-3000:]
+    shutil.move(tmp_path / f"bag{attempt}", tmp_path / "bag")
     ours = {k: s for k, s in lo.streams.items() if BASE <= k[1] < BASE + PORTS or BASE <= k[3] < BASE + PORTS}
     assert ours, "no TCP session between the processes"
     assert all(s.head[:1] == b"\x16" and not s.plaintext_rtps for s in ours.values()), "a session that is not TLS"
@@ -306,3 +311,12 @@ def test_fast_dds_acceptor_needs_the_openssl_settings(setup, domain, tmp_path):
     finally:
         proc.terminate()
         proc.wait(30)
+
+
+def test_a_failed_tls_handshake_is_named_in_the_run_error(tmp_path):
+    from mr_bringup.runner import _tls_failures
+
+    (tmp_path / "container.log").write_text("[INFO] all peers matched; running\n")
+    assert _tls_failures(tmp_path) == ""
+    (tmp_path / "controller.log").write_text("RTCP_TLS Error] Handshake failed: unexpected message (SSL routines)\n")
+    assert "a TLS handshake failed in controller" in _tls_failures(tmp_path)

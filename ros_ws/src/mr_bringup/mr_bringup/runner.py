@@ -375,7 +375,7 @@ def _wait(procs: dict[str, subprocess.Popen], where: dict[str, str], scenario: S
         if procs[recorder].poll() not in (None, 0):
             raise GraphError(_failure(recorder, procs[recorder].returncode, logs))
         if time.monotonic() > deadline:
-            raise GraphError(f"the run did not finish within {budget:.0f} s; logs in {logs}")
+            raise GraphError(f"the run did not finish within {budget:.0f} s; logs in {logs}" + _tls_failures(logs))
         time.sleep(0.05)
     if procs[pacer].returncode != 0:
         message = _failure(pacer, procs[pacer].returncode, logs)
@@ -403,6 +403,19 @@ def _wait(procs: dict[str, subprocess.Popen], where: dict[str, str], scenario: S
     _check_alive(procs, logs, exclude=(pacer, recorder, *dead))
     _stop(procs)
     return events
+
+
+#: What Fast DDS logs when a TCP connection's TLS handshake fails; Fast DDS 2.14 does not retry that connection.
+TLS_HANDSHAKE_FAILED = "Handshake failed"
+
+
+def _tls_failures(logs: pathlib.Path) -> str:
+    """The processes whose TLS handshakes failed (so their peers never matched), for a run's error message."""
+    failed = sorted(p.stem for p in logs.glob("*.log") if TLS_HANDSHAKE_FAILED in p.read_text(errors="replace"))
+    if not failed:
+        return ""
+    return (f"; a TLS handshake failed in {', '.join(failed)} ({TLS_HANDSHAKE_FAILED} in the log) and Fast DDS "
+            "does not retry that connection, so those peers never matched: run again")
 
 
 def _with_stall_diagnosis(message: str, procs, scenario: Scenario, logs: pathlib.Path) -> str:
