@@ -44,6 +44,26 @@ def bag_messages(bag, topic: str) -> dict[int, bytes]:
         return {t: bytes(raw) for _, t, raw in reader.messages(connections=conns)}
 
 
+def watch_to_the_end(proc, port: int, wanted: set[str], *subscribe: str, pause_s: float = 0.0):
+    """Connect to the run's live view, wait for the ``wanted`` channels (then ``pause_s``, the run still going),
+    subscribe, and collect until the run ends (the server closes): the (closed) client and its messages."""
+    client = None
+    try:
+        client = FoxgloveClient(f"ws://127.0.0.1:{port}", alive=lambda: proc.poll() is None)
+        client.read_until(lambda c: c.server_info and wanted <= set(c.channels))
+        if pause_s:
+            time.sleep(pause_s)
+            assert proc.poll() is None
+        client.subscribe(*subscribe)
+        return client, client.collect(600.0, first_timeout=120.0)
+    except Exception:
+        proc.kill()
+        raise
+    finally:
+        if client is not None:
+            client.close()
+
+
 def graph_channels(scenario) -> set[str]:
     return {topics.absolute(t) for t in scenario.topics()} | {topics.DIAGNOSTICS_TOPIC, topics.EVENTS_TOPIC}
 
@@ -101,21 +121,9 @@ def test_lockstep_run_in_sim_time_with_a_node_over_dds(domain, tmp_path):
     both are logged at sim time k h, and the server advertises the graph's sim time."""
     port = free_tcp_port()
     proc = start_live_run(domain, tmp_path, port, "--duration", "3", "--own-process", "plant", "--live-rate", "25")
-    client = None
-    try:
-        client = FoxgloveClient(f"ws://127.0.0.1:{port}", alive=lambda: proc.poll() is None)
-        wanted = {BODY_ACC, DAMPER_FORCE, topics.CLOCK_TOPIC}
-        client.read_until(lambda c: c.server_info and wanted <= set(c.channels))
-        assert "time" in client.server_info["capabilities"]
-        client.subscribe(BODY_ACC, DAMPER_FORCE)
-        got = client.collect(600.0, first_timeout=120.0)  # until the run ends (the server closes)
-    except Exception:
-        proc.kill()
-        raise
-    finally:
-        if client is not None:
-            client.close()
+    client, got = watch_to_the_end(proc, port, {BODY_ACC, DAMPER_FORCE, topics.CLOCK_TOPIC}, BODY_ACC, DAMPER_FORCE)
     finish(proc)
+    assert "time" in client.server_info["capabilities"]
     for name in (BODY_ACC, DAMPER_FORCE):
         samples = got[name]
         assert samples, name
@@ -135,21 +143,10 @@ def test_live_wait_starts_the_graph_once_a_viewer_subscribed(domain, tmp_path):
     """``--live-wait``: a viewer that connects seconds after the start still sees the run from its first steps."""
     port = free_tcp_port()
     proc = start_live_run(domain, tmp_path, port, "--duration", "3", "--live-wait")
-    client = None
-    try:
-        client = FoxgloveClient(f"ws://127.0.0.1:{port}", alive=lambda: proc.poll() is None)
-        client.read_until(lambda c: c.server_info and BODY_ACC in c.channels)
-        time.sleep(5.0)  # without the wait, the 3 s lockstep run would be about over by now
-        assert proc.poll() is None
-        client.subscribe(BODY_ACC)
-        got = client.collect(600.0, first_timeout=120.0)[BODY_ACC]
-    except Exception:
-        proc.kill()
-        raise
-    finally:
-        if client is not None:
-            client.close()
+    # 5 s before subscribing: without the wait, the 3 s lockstep run would be about over by then
+    _, got = watch_to_the_end(proc, port, {BODY_ACC}, BODY_ACC, pause_s=5.0)
     finish(proc)
+    got = got[BODY_ACC]
     assert got and got[0][0] < 0.5e9, got[:3]  # sim time of the first sample seen [ns]
 
 
