@@ -18,8 +18,9 @@ from mr_bringup import live_view
 from mr_bringup.cli import main as mrs_main
 from mr_bringup.scenario import load_scenario
 from mr_core import topics
-from mrs_testing.foxglove_client import SUBPROTOCOLS, FoxgloveClient, float64, free_tcp_port, listening
+from mrs_testing.foxglove_client import SUBPROTOCOLS, FoxgloveClient, float64, free_tcp_port
 from mrs_testing.graph_util import isolated_env, needs_install
+from mrs_testing.sockets import listening
 
 BODY_ACC = "/plant/body_acceleration"
 DAMPER_FORCE = "/damper/force"

@@ -23,6 +23,7 @@ from mr_bringup.net_profile import Endpoint, NetPlan, load_profile, net_setup, p
 from mr_bringup.runner import executable
 from mrs_testing.graph_util import isolated_env, needs_install
 from mrs_testing.netns import Sniffer
+from mrs_testing.sockets import listening
 
 BASE = 30000 + (os.getpid() % 1000) * 16
 A, B = f"127.0.0.1:{BASE}", f"127.0.0.2:{BASE}"
@@ -267,7 +268,7 @@ def test_mrs_node_by_hand_takes_a_port_and_the_profile(setup, tmp_path, domain):
 def wait_listening(proc: subprocess.Popen, port: int, timeout: float = 60.0) -> None:
     """Wait until something listens on 127.0.0.1:``port`` (the node ``proc`` once its participant is up)."""
     deadline = time.monotonic() + timeout
-    while f"127.0.0.1:{port} " not in subprocess.run(["ss", "-ltn"], capture_output=True, text=True).stdout:
+    while "127.0.0.1" not in listening(port):
         assert time.monotonic() < deadline and proc.poll() is None, "the node never listened on its port"
         time.sleep(0.2)
 

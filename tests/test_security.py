@@ -17,6 +17,7 @@ from hils_bridge.backends import BackendError, UdpBackend
 from hils_bridge.chain import HilsBridge
 from mrs_testing.graph_util import isolated_env, needs_install
 from mrs_testing.hils_util import drive, free_port
+from mrs_testing.sockets import bound_addresses
 
 
 def start_target(tmp_path: pathlib.Path, bridge: str, target: str, key: pathlib.Path | None) -> subprocess.Popen:
@@ -76,27 +77,6 @@ def test_key_file_readable_by_others_is_refused(tmp_path):
     key.chmod(0o644)
     with pytest.raises(ValueError, match="chmod 600"):
         load_key(key)
-
-
-def bound_addresses(pid: int) -> set[str]:
-    """Local addresses of the UDP/TCP sockets a process holds (from /proc/net)."""
-    inodes = set()
-    for fd in pathlib.Path(f"/proc/{pid}/fd").iterdir():
-        try:
-            target = os.readlink(fd)
-        except OSError:
-            continue
-        if target.startswith("socket:["):
-            inodes.add(target[8:-1])
-    addresses = set()
-    for table in ("udp", "tcp"):
-        for line in pathlib.Path(f"/proc/net/{table}").read_text().splitlines()[1:]:
-            fields = line.split()
-            if fields[9] in inodes:
-                ip_hex, port_hex = fields[1].split(":")
-                ip = ".".join(str(int(ip_hex[i:i + 2], 16)) for i in (6, 4, 2, 0))
-                addresses.add(f"{ip}:{int(port_hex, 16)}")
-    return addresses
 
 
 @needs_install

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import pathlib
 import socket
 import struct
 import time
@@ -112,25 +111,6 @@ def float64(payload: bytes) -> float:
     """A std_msgs/Float64 from its CDR (little-endian encapsulation, then the double)."""
     assert payload[:4] == CDR_LE and len(payload) == 12, payload
     return struct.unpack_from("<d", payload, 4)[0]
-
-
-def listening(port: int) -> set[str]:
-    """The local addresses of the TCP sockets listening on ``port`` (IPv4 and IPv6, from /proc/net)."""
-    found = set()
-    for table in ("tcp", "tcp6"):
-        path = pathlib.Path(f"/proc/net/{table}")
-        if not path.exists():
-            continue
-        for line in path.read_text().splitlines()[1:]:
-            fields = line.split()
-            address, port_hex = fields[1].rsplit(":", 1)
-            if int(port_hex, 16) != port or fields[3] != "0A":  # 0A: LISTEN
-                continue
-            if table == "tcp":
-                found.add(".".join(str(int(address[i:i + 2], 16)) for i in (6, 4, 2, 0)))
-            else:
-                found.add("::" if int(address, 16) == 0 else f"ipv6:{address}")
-    return found
 
 
 def free_tcp_port() -> int:
